@@ -17,19 +17,14 @@ import trimesh
 
 from schemas.inputs import SweRegion
 from workers.errors import TemplateError
+from workers.table_a1 import TABLE_A1, TRIALS_PER_SITE
 
 # Seed 000 Table A1, subject 1: height 175 cm, weight 58 kg; shear modulus mean (SD) in kPa.
-SUBJECT_1_HEIGHT_CM = 175.0
-SUBJECT_1_MASS_KG = 58.0
+_SUBJECT_1 = TABLE_A1[0]
+SUBJECT_1_HEIGHT_CM: float = _SUBJECT_1["height_cm"]
+SUBJECT_1_MASS_KG: float = _SUBJECT_1["mass_kg"]
 SUBJECT_1_SWE_KPA: dict[SweRegion, tuple[float, float]] = {
-    SweRegion.micro_chamber: (20.0, 2.2),
-    SweRegion.macro_chamber: (11.5, 1.8),
-    SweRegion.heel_pad: (15.9, 1.5),
-    SweRegion.big_toe: (16.2, 4.7),
-    SweRegion.first_metatarsal: (12.1, 1.43),
-    SweRegion.fourth_metatarsal: (13.6, 2.5),
-}
-TRIALS_PER_REGION = 5  # seed 000 §2.3: "measured in five trials"
+    SweRegion(site): mean_sd for site, mean_sd in _SUBJECT_1["swe_kpa"].items()}
 # Seed 000 Table 3, "Present experiment": five male volunteers, mean age 24; the table gives no
 # side, so the template's right foot is used.
 SUBJECT_1_SEX = "male"
@@ -78,7 +73,7 @@ def write_demo_swe(path: Path, seed: int = DEFAULT_SEED) -> Path:
         writer = csv.writer(handle)
         writer.writerow(["region", "trial", "shear_modulus_kpa"])
         for region, (mean, sd) in SUBJECT_1_SWE_KPA.items():
-            for trial, value in enumerate(trials_with_mean_sd(mean, sd, TRIALS_PER_REGION, rng), start=1):
+            for trial, value in enumerate(trials_with_mean_sd(mean, sd, TRIALS_PER_SITE, rng), start=1):
                 writer.writerow([region.value, trial, repr(float(value))])
     return Path(path)
 

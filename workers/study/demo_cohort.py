@@ -31,32 +31,12 @@ import numpy as np
 
 from schemas.inputs import SweMeasurement, SweRegion, SweTable
 from workers.gait.metrics import PLANTAR_REGIONS
+from workers.table_a1 import TABLE_A1, TABLE_A1_SOURCE, TRIALS_PER_SITE
 
-TABLE_A1_SOURCE = "seed 000 Table A1 (Subject information and individual shear modulus measured by SWE method)"
-TRIALS_PER_SITE = 5  # seed 000 §2.3: "measured in five trials"
 FOOT_LENGTH_PER_HEIGHT = 0.15  # as workers.demo (Fessler et al. 2005)
 #: The non-affine part of every demo subject (``smooth_deformation``'s defaults, lean removed).
 SYNTHETIC_BEND = {"bend_mm": 4.0, "adduction_mm": 3.0, "lean": 0.0}
 VARIANTS = ("optical", "mri")
-
-#: Seed 000 Table A1: height (cm), weight (kg), shear modulus mean (SD) in kPa per SWE site.
-TABLE_A1: tuple[dict, ...] = (
-    {"subject": "subject1", "height_cm": 175.0, "mass_kg": 58.0, "bmi": 18.9,
-     "swe_kpa": {"micro_chamber": (20.0, 2.2), "macro_chamber": (11.5, 1.8), "heel_pad": (15.9, 1.5),
-                 "big_toe": (16.2, 4.7), "first_metatarsal": (12.1, 1.43), "fourth_metatarsal": (13.6, 2.5)}},
-    {"subject": "subject2", "height_cm": 167.0, "mass_kg": 52.0, "bmi": 18.6,
-     "swe_kpa": {"micro_chamber": (18.9, 4.6), "macro_chamber": (11.4, 2.8), "heel_pad": (12.6, 1.2),
-                 "big_toe": (11.7, 1.8), "first_metatarsal": (8.2, 0.9), "fourth_metatarsal": (10.1, 2.4)}},
-    {"subject": "subject3", "height_cm": 177.0, "mass_kg": 70.0, "bmi": 22.3,
-     "swe_kpa": {"micro_chamber": (22.4, 4.3), "macro_chamber": (10.8, 3.2), "heel_pad": (15.7, 1.4),
-                 "big_toe": (15.0, 1.2), "first_metatarsal": (12.1, 1.1), "fourth_metatarsal": (13.5, 1.1)}},
-    {"subject": "subject4", "height_cm": 170.0, "mass_kg": 57.0, "bmi": 19.7,
-     "swe_kpa": {"micro_chamber": (26.7, 3.9), "macro_chamber": (11.3, 1.2), "heel_pad": (14.0, 1.6),
-                 "big_toe": (13.5, 0.9), "first_metatarsal": (11.7, 2.4), "fourth_metatarsal": (16.6, 2.2)}},
-    {"subject": "subject5", "height_cm": 173.0, "mass_kg": 65.0, "bmi": 21.7,
-     "swe_kpa": {"micro_chamber": (24.9, 2.4), "macro_chamber": (12.2, 2.8), "heel_pad": (15.5, 2.5),
-                 "big_toe": (14.2, 1.9), "first_metatarsal": (10.6, 1.2), "fourth_metatarsal": (14.1, 2.1)}},
-)
 
 SYNTHETIC_NOTE = ("demo cohort: height, weight and SWE moduli from seed 000 Table A1; geometries are "
                   "SYNTHETIC (the template scaled to 15 % of stature and gently bent), not scans of the volunteers")

@@ -1,4 +1,4 @@
-"""The demo cohort: seed 000 Table A1 as data, and a short offline run on the coarse template."""
+"""The demo cohort: a short offline run of seed 000 Table A1's volunteers on the coarse template."""
 
 from __future__ import annotations
 
@@ -6,18 +6,6 @@ import pytest
 
 from workers.materials import personalise_materials
 from workers.study.demo_cohort import MISSING_NOTES, SYNTHETIC_NOTE, TABLE_A1, foot_scale, run_demo_cohort, swe_table
-
-
-def test_table_a1_is_self_consistent():
-    """Seed 000 Table A1 prints BMI beside height and weight; the three agree to its rounding."""
-    assert [s["height_cm"] for s in TABLE_A1] == [175, 167, 177, 170, 173]
-    assert [s["mass_kg"] for s in TABLE_A1] == [58, 52, 70, 57, 65]
-    for entry in TABLE_A1:
-        assert entry["mass_kg"] / (entry["height_cm"] / 100) ** 2 == pytest.approx(entry["bmi"], abs=0.06)
-    # The paper: "five healthy volunteers (172 cm and 60.4 kg on average)" (seed 000 §2.3).
-    assert sum(s["height_cm"] for s in TABLE_A1) / 5 == pytest.approx(172.4)
-    assert sum(s["mass_kg"] for s in TABLE_A1) / 5 == pytest.approx(60.4)
-    assert TABLE_A1[1]["swe_kpa"]["first_metatarsal"] == (8.2, 0.9)
 
 
 def test_swe_table_personalises_the_plantar_sets(coarse_template):
