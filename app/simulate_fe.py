@@ -32,7 +32,7 @@ def add_arguments(sub) -> None:
     sub.add_argument("--fe-element", choices=("C3D4", "C3D10"), default="C3D4",
                      help="fe: soft-tissue tetrahedra, linear (default) or quadratic (C3D10: less "
                           "volumetric locking near incompressibility, several times slower; "
-                          "workers.gait.fe_deck docstring)")
+                          "docs/fe_model.md)")
     sub.add_argument("--fe-scale-to-contact-force", action="store_true",
                      help="fe: scale each frame's pressures so Σp·A equals ccx's contact force")
 

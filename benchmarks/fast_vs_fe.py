@@ -95,7 +95,7 @@ def _fe_skeleton(model, hinged: bool, shear: float | None, confinement: float | 
     fm = build_foundation(model, midfoot_stiffness_nm_per_rad=None, shear_layer_factor=shear,
                           confinement_k=confinement, confinement_method=method,
                           mtp_stiffness_nm_per_rad=MTP_STIFFNESS_NM_PER_RAD if hinged else RIGID_NM_PER_RAD)
-    # The FE hinge turns about y through the oblique hinge's midpoint (fe_deck._hinge_cards).
+    # The FE hinge turns about y through the oblique hinge's midpoint (toe_hinge.hinge_cards).
     return replace(fm, mtp_axis=np.array([0.0, -1.0, 0.0])) if hinged else fm
 
 
@@ -105,9 +105,10 @@ def _columns_at_fe_pose(model, fm, folder: Path, frame: int, fallback: str | Non
 
     The deck's plate starts at the lowest posed slave-face centroid and rises by its reference
     node's z displacement; the bones are held; the toes turn about y through the posed hinge
-    point by the toes' rotation node's y rotation (``workers.gait.fe_deck``).
+    point by the toes' rotation node's y rotation (``workers.gait.toe_hinge``).
     """
-    from workers.gait.fe_deck import _posed_hinge, posed_nodes, stance_mesh
+    from workers.gait.stance_mesh import posed_nodes, stance_mesh
+    from workers.gait.toe_hinge import posed_hinge
     from workers.gait.frd import read_dat
 
     dat = folder / "ccx" / f"frame{frame:03d}" / (fallback or "nominal") / f"frame{frame:03d}.dat"
@@ -125,7 +126,7 @@ def _columns_at_fe_pose(model, fm, folder: Path, frame: int, fallback: str | Non
     top = posed[faces[mesh.slave_faces]].mean(axis=1)[:, 2].min() + rise
     centroid = posed[faces[fm.elements.face_index]].mean(axis=1)
     if toes:
-        hinge, _ = _posed_hinge(model, angle_deg)
+        hinge, _ = posed_hinge(model, angle_deg)
         centroid[fm.is_toe] = (centroid[fm.is_toe] - hinge) @ rot_y(turn).T + hinge
     return fm.pressure(np.clip(top - centroid[:, 2], 0.0, None)), rise, float(np.degrees(turn))
 

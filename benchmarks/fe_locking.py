@@ -1,4 +1,4 @@
-"""Volumetric locking of C3D4 against C3D10 on a bonded soft layer (issue 6; ``fe_deck`` docstring).
+"""Volumetric locking of C3D4 against C3D10 on a bonded soft layer (issue 6; ``docs/fe_model.md``).
 
 The FE foot's soft tissue is C3D4 with ν = 0.495–0.499 (K/μ ≈ 100–500). Linear tetrahedra lock
 near incompressibility, so the FE foot may be artificially stiff. This benchmark separates that
@@ -32,7 +32,7 @@ Run (one ccx job at a time; a few seconds to a minute per job)::
     .venv/bin/python benchmarks/fe_locking.py --json            # one JSON line
     .venv/bin/python benchmarks/fe_locking.py --plate both --refine
 
-Results measured with ccx 2.20 are in the ``workers.gait.fe_deck`` module docstring.
+Results measured with ccx 2.20 are in ``docs/fe_model.md`` (volumetric locking).
 """
 
 from __future__ import annotations

@@ -98,7 +98,7 @@ Heel rise on the MTP hinge (measured on ``coarse``, 10-frame normative stance)
 -----------------------------------------------------------------------------
 The hinged runs above still held the MTP joint's cartilage (194 tetrahedra with all four nodes
 on the two bodies, 45 MPa): the toes turned 0.27° under ~240 N at −5.9°, the hinge was locked
-and the rigid toes took the load (toes 2–5 749 kPa). ``fe_deck.stance_mesh`` now drops that
+and the rigid toes took the load (toes 2–5 749 kPa). ``stance_mesh.stance_mesh`` now drops that
 cartilage with the hinge. One ccx job at a time, one thread, ``nice``, other jobs on the CPU:
 
 ==  ============  ==========================================  ================================  =====
@@ -155,8 +155,8 @@ the same collapse one increment further. The fix belongs to the materials (foref
 chamber law or SWE-personalised moduli, and a bulk modulus that keeps J near 1 — which on C3D4
 needs a locking-free element), not to the load path.
 
-C3D4 against C3D10 on the foot (volumetric locking; ``fe_deck`` docstring)
---------------------------------------------------------------------------
+C3D4 against C3D10 on the foot (volumetric locking; ``docs/fe_model.md``)
+-------------------------------------------------------------------------
 ``benchmarks/fe_locking.py`` shows C3D4 1.6–1.9× too stiff at ν = 0.495 and 3.6–5.3× at
 ν = 0.499 on a bonded layer, C3D10 within the closed form's own scatter. On the foot:
 frame 2 of the 10-frame coarse stance (foot flat, 0°, 764.2 N, normative loading for 69.7 kg,
@@ -217,13 +217,14 @@ import numpy as np
 
 from workers.errors import InputError, TemplateError
 from workers.gait.ccx_runner import DEFAULT_MEMORY_MB, CcxResult, run_ccx
-from workers.gait.fe_deck import (Controls, Element, FrameLoad, StanceMesh, stance_mesh,
-                                  toe_rotation_rad, write_stance_deck)
+from workers.gait.fe_deck import Controls, FrameLoad, write_stance_deck
 from workers.gait.fe_strain import deep_sample_nodes, deep_strain
 from workers.gait.frd import read_dat, read_frd
 from workers.gait.loading import PHASES, STANCE_THRESHOLD_N
 from workers.gait.metrics import (PLANTAR_REGIONS, GaitMetrics, PlantarElements, gait_metrics,
                                   peak_by_phase, plantar_elements)
+from workers.gait.stance_mesh import Element, StanceMesh, stance_mesh
+from workers.gait.toe_hinge import toe_rotation_rad
 
 SOLVER_NAME = "fe_calculix"
 #: The retry ladder: (name, change of the nominal controls). Issue 6: "A frame that does not
@@ -443,12 +444,13 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
         Frames to run (default all). The metrics of ``workers.gait.metrics`` are computed only
         when every frame ran.
     max_height_mm : float, optional
-        Sub-model height (:func:`workers.gait.fe_deck.stance_mesh`).
+        Sub-model height (:func:`workers.gait.stance_mesh.stance_mesh`).
     mtp_hinge : bool
-        Toes as a second rigid body on an MTP hinge (experimental; ``fe_deck``).
+        Toes as a second rigid body on an MTP hinge (experimental;
+        :mod:`workers.gait.toe_hinge`).
     element : {"C3D4", "C3D10"}
-        Soft-tissue element (:func:`workers.gait.fe_deck.stance_mesh`; module docstring:
-        locking).
+        Soft-tissue element (:func:`workers.gait.stance_mesh.stance_mesh`;
+        ``docs/fe_model.md``: volumetric locking).
     controls, timeout_s, memory_mb, threads
         See :func:`run_frame`.
     scale_to_contact_force : bool

@@ -15,9 +15,10 @@ import pytest
 from workers.errors import TemplateError
 from workers.gait.ccx_runner import run_ccx
 from workers.gait.contact_deck import block_tets
-from workers.gait.fe_deck import BONES_SET, FrameLoad, stance_mesh, write_stance_deck
+from workers.gait.fe_deck import BONES_SET, FrameLoad, write_stance_deck
 from workers.gait.fe_quadratic import (C3D10_EDGES, c3d10_connectivity, midside_coordinates,
                                        midside_labels, quadratic_tets, tet10_volumes)
+from workers.gait.stance_mesh import stance_mesh
 
 
 def _linear_volumes(nodes, tets):
@@ -129,7 +130,7 @@ def test_stance_mesh_c3d10_rigid_midside_nodes_and_deck(coarse_template, tmp_pat
 
 def test_c3d10_touch_step_controls(coarse_template, tmp_path):
     """C3D10 only: ccx's user average force in the touch step, reset in the load step, and the
-    toes' hinge rotation held in the touch step (``fe_deck`` docstring)."""
+    toes' hinge rotation held in the touch step (``docs/fe_model.md``)."""
     load = FrameLoad(0.0, 764.0)
     linear = write_stance_deck(stance_mesh(coarse_template, mtp_hinge=True), load,
                                tmp_path / "c3d4.inp").path.read_text()

@@ -18,7 +18,7 @@ import pytest
 from workers.errors import TemplateError
 from workers.gait.ccx_runner import CcxResult, run_ccx
 from workers.gait.fe_deck import (BONES_SET, MASTER_SURFACE, SLAVE_SURFACE, Controls, FrameLoad,
-                                  posed_nodes, stance_mesh, write_stance_deck)
+                                  write_stance_deck)
 from workers.gait import fe_stance
 from workers.gait.fe_stance import FALLBACKS, region_peaks_kpa
 from workers.gait.fe_strain import deep_sample_nodes, von_mises_strain
@@ -26,6 +26,7 @@ from workers.gait.frd import read_frd
 from workers.gait.foundation_geometry import ankle_point
 from workers.gait.loading import normative_loading
 from workers.gait.metrics import PLANTAR_REGIONS, plantar_elements
+from workers.gait.stance_mesh import posed_nodes, stance_mesh
 
 BODY_MASS_KG = 69.7  # seed 000 volunteer
 
