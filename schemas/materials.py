@@ -20,12 +20,15 @@ from schemas.inputs import SweRegion
 #: ``how`` values of a row besides ``nearest:<region>`` (issue 5 contract).
 MEASURED = "measured"
 TABLE_1_DEFAULT = "table_1_default"
+#: An unpersonalised forefoot pad: the template's default, the seed 000 Table A1 cohort mean of
+#: the named site(s) (``workers.template.materials.COHORT_PAD_SITES``).
+COHORT_DEFAULT = "table_a1_cohort_mean"
 NEAREST_PREFIX = "nearest:"
 
 _REGION_NAMES = "|".join(r.value for r in SweRegion)
 # One region, or the "+"-joined regions whose means were averaged (pad_mth_2_3 ← MTH 1 and MTH 4).
 _REGION_SPEC = rf"(?:{_REGION_NAMES})(?:\+(?:{_REGION_NAMES}))*"
-_HOW = re.compile(rf"^(?:{MEASURED}|{TABLE_1_DEFAULT}|{NEAREST_PREFIX}{_REGION_SPEC})$")
+_HOW = re.compile(rf"^(?:{MEASURED}|{TABLE_1_DEFAULT}|{COHORT_DEFAULT}|{NEAREST_PREFIX}{_REGION_SPEC})$")
 
 
 class MaterialMappingRow(BaseModel):
@@ -44,8 +47,10 @@ class MaterialMappingRow(BaseModel):
         pattern=rf"^{_REGION_SPEC}$",
         description="SWE region whose mean set μ; 'a+b' when the mean of two regions was used; None for defaults",
     )
-    how: str = Field(description="'measured', 'nearest:<swe_region>' or 'table_1_default'")
-    mean_kpa: FiniteFloat | None = Field(default=None, gt=0, description="Measured mean shear modulus used (kPa)")
+    how: str = Field(description="'measured', 'nearest:<swe_region>', 'table_1_default' or 'table_a1_cohort_mean'")
+    mean_kpa: FiniteFloat | None = Field(
+        default=None, gt=0,
+        description="Mean shear modulus used (kPa): the subject's measurement, or the Table A1 cohort mean")
     sd_kpa: FiniteFloat | None = Field(default=None, ge=0, description="Sample SD of the trials (kPa); None if unknown")
     n: int | None = Field(default=None, ge=1, description="Trials behind the mean; None if not known")
     mu_mpa: FiniteFloat = Field(gt=0, description="Initial shear modulus of the set's material (Ogden μ), MPa")
@@ -62,7 +67,8 @@ class MaterialMappingRow(BaseModel):
     @classmethod
     def _known_how(cls, value: str) -> str:
         if not _HOW.match(value):
-            raise ValueError(f"how must be 'measured', 'nearest:<swe region>' or 'table_1_default', got {value!r}")
+            raise ValueError(f"how must be 'measured', 'nearest:<swe region>', 'table_1_default' or "
+                             f"'{COHORT_DEFAULT}', got {value!r}")
         return value
 
     @model_validator(mode="after")

@@ -37,6 +37,10 @@ pad_mth_4_5                fourth_metatarsal; first_metatarsal; big_toe; default
 fat_muscle, cartilage      Table 1 default (not plantar SWE sites)
 =========================  ===============================================================
 
+"default" of a forefoot pad is the template's material: the seed 000 Table A1 cohort mean of
+the pad's first-choice site(s) (``workers.template.materials.COHORT_PAD_SITES``), reported as
+``table_a1_cohort_mean`` with that site and mean; other defaults are ``table_1_default``.
+
 Reasons: the five SWE sites of seed 000 Table A1 each lie in exactly one template set (the
 ``measured`` rows). An unmeasured forefoot pad takes the measured pad of the same kind first (toe
 pulp for toe pulp, metatarsal-head cushion for metatarsal-head cushion), then the neighbouring ray.
@@ -56,7 +60,7 @@ from __future__ import annotations
 import csv
 import statistics
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from schemas.inputs import SweRegion, SweRegionSummary, SweTable
@@ -64,12 +68,14 @@ from schemas.materials import (
     MEASURED,
     NEAREST_PREFIX,
     TABLE_1_DEFAULT,
+    COHORT_DEFAULT,
     MaterialMappingDocument,
     MaterialMappingRow,
     SweRegionUse,
 )
 from workers.ingest.swe import PLAUSIBLE_KPA, summarise_region
-from workers.template.materials import OGDEN_ALPHA_HEEL_PAD, Material, ogden_from_table
+from workers.template.materials import (COHORT_PAD_MATERIAL, COHORT_PAD_SITES, OGDEN_ALPHA_HEEL_PAD, Material,
+                                        cohort_pad_shear_kpa, ogden_from_shear)
 from workers.template.tissues import CARTILAGE, FAT_MUSCLE, MACRO_CHAMBER, MICRO_CHAMBER, SOFT_TISSUE_SETS
 
 R = SweRegion
@@ -114,7 +120,8 @@ MAPPING_RULES: tuple[str, ...] = (
     "heel_pad (whole heel pad) sets a chamber only when that chamber was not measured; the heel and "
     "the forefoot never stand in for each other",
     "fat_muscle and cartilage, and any set without an available source, keep the template material "
-    "(seed 000 Table 1): table_1_default",
+    "(seed 000 Table 1): table_1_default; a forefoot pad's template material is the seed 000 Table A1 "
+    "cohort mean of its first-choice site(s): table_a1_cohort_mean",
     f"values outside {PLAUSIBLE_KPA[0]:g}-{PLAUSIBLE_KPA[1]:g} kPa are used but warned about",
 )
 
@@ -175,7 +182,7 @@ def personalise_materials(template_materials: Mapping[str, Material],
     warnings: list[str] = []
     if swe is None:
         warnings.append("no SWE table uploaded: every soft-tissue set keeps the template material "
-                        "(seed 000 Table 1 defaults)")
+                        "(seed 000 Table 1; forefoot pads the Table A1 cohort mean)")
 
     for tissue_set in SOFT_TISSUE_SETS:
         if tissue_set not in template_materials:
@@ -183,7 +190,7 @@ def personalise_materials(template_materials: Mapping[str, Material],
         template = template_materials[tissue_set]
         option = _first_available(tissue_set, summaries)
         if option is None:
-            rows.append(_default_row(tissue_set, template, _default_note(tissue_set, swe is None)))
+            rows.append(_default_row(tissue_set, template, _default_note(tissue_set, swe is None, template)))
             continue
         mean, sd, n, detail = _combine(option, summaries)
         how = MEASURED if option == (_OWN_REGION.get(tissue_set),) else NEAREST_PREFIX + _spec(option)
@@ -300,13 +307,8 @@ def _ogden_from_swe(tissue_set: str, template: Material, mu_mpa: float, detail: 
     source = (f"SWE (seed 000 §2.3, Table A1 protocol): mu = mean shear modulus, {detail}; alpha = "
               f"{alpha:g}, nu = {template.poisson:g} and density kept from template material "
               f"{template.name!r} ({template.source})")
-    # ogden_from_table holds the project's μ/D1 convention; it takes E, so pass E = 2μ(1 + ν) and
-    # then put back μ itself, so the record carries the measured mean exactly, not E/(2(1 + ν))
-    # re-rounded.
-    record = ogden_from_table(tissue_set, template.density_g_per_mm3,
-                              2.0 * mu_mpa * (1.0 + template.poisson), template.poisson, source,
-                              alpha=alpha)
-    return replace(record, ogden_mu_mpa=mu_mpa)
+    return ogden_from_shear(tissue_set, template.density_g_per_mm3, mu_mpa, template.poisson, source,
+                            alpha=alpha)
 
 
 def _row(tissue_set: str, template: Material, material: Material, option: tuple[SweRegion, ...],
@@ -322,20 +324,25 @@ def _row(tissue_set: str, template: Material, material: Material, option: tuple[
 def _default_row(tissue_set: str, template: Material, note: str) -> MaterialMappingRow:
     ogden = template.model == "ogden"
     mu = _template_mu(template)
+    cohort = template.name == COHORT_PAD_MATERIAL and tissue_set in COHORT_PAD_SITES
     return MaterialMappingRow(
-        tissue_set=tissue_set, swe_region=None, how=TABLE_1_DEFAULT, mu_mpa=mu,
+        tissue_set=tissue_set, how=COHORT_DEFAULT if cohort else TABLE_1_DEFAULT,
+        swe_region="+".join(COHORT_PAD_SITES[tissue_set]) if cohort else None,
+        mean_kpa=cohort_pad_shear_kpa(tissue_set) if cohort else None, mu_mpa=mu,
         alpha=template.ogden_alpha if ogden else None, d1_per_mpa=template.ogden_d1_per_mpa if ogden else None,
         template_mu_mpa=mu, ratio_to_template=1.0, poisson=template.poisson, model=template.model,
         material_name=template.name, note=note)
 
 
-def _default_note(tissue_set: str, no_swe: bool) -> str:
+def _default_note(tissue_set: str, no_swe: bool, template: Material) -> str:
     if tissue_set in _NOT_SWE_SITES:
         return _NOT_SWE_SITES[tissue_set]
+    kept = ("template material (seed 000 Table A1 cohort mean)" if template.name == COHORT_PAD_MATERIAL
+            else "template material (seed 000 Table 1)")
     if no_swe:
-        return "no SWE uploaded; template material (seed 000 Table 1)"
+        return f"no SWE uploaded; {kept}"
     wanted = sorted({region.value for option in SWE_SOURCES[tissue_set] for region in option})
-    return f"none of {', '.join(wanted)} measured; template material (seed 000 Table 1)"
+    return f"none of {', '.join(wanted)} measured; {kept}"
 
 
 def _source_note(tissue_set: str, option: tuple[SweRegion, ...], how: str, detail: str) -> str:

@@ -177,16 +177,24 @@ def test_no_forefoot_measurement_keeps_the_template_pads():
     forefoot = (R.big_toe, R.first_metatarsal, R.fourth_metatarsal)
     result = personalise_materials(DEFAULT_MATERIALS, table_a1_swe(3, drop=forefoot))
     for tissue_set in ("pad_hallux", "pad_lesser_toes", "pad_mth_1", "pad_mth_2_3", "pad_mth_4_5"):
-        assert rows_by_set(result)[tissue_set].how == "table_1_default"
+        row = rows_by_set(result)[tissue_set]
         assert result.materials[tissue_set] is DEFAULT_MATERIALS[tissue_set]
+        # The template's pads are the Table A1 cohort means, and the row says which site's.
+        assert (row.how, row.ratio_to_template) == ("table_a1_cohort_mean", 1.0)
+        assert row.mean_kpa == pytest.approx(row.mu_mpa * 1000)
+        assert "Table A1 cohort mean" in row.note
+    assert rows_by_set(result)["pad_mth_2_3"].swe_region == "first_metatarsal+fourth_metatarsal"
     assert rows_by_set(result)["heel_pad_micro_chamber"].how == "measured"
 
 
 def test_no_swe_gives_the_template_with_every_row_a_default():
     result = personalise_materials(DEFAULT_MATERIALS, None)
     assert result.materials == DEFAULT_MATERIALS and result.materials is not DEFAULT_MATERIALS
-    assert [row.how for row in result.mapping] == ["table_1_default"] * len(SOFT_TISSUE_SETS)
-    assert all(row.ratio_to_template == 1.0 and row.mean_kpa is None for row in result.mapping)
+    pads = {"pad_hallux", "pad_lesser_toes", "pad_mth_1", "pad_mth_2_3", "pad_mth_4_5"}
+    assert [row.how for row in result.mapping] == [
+        "table_a1_cohort_mean" if s in pads else "table_1_default" for s in SOFT_TISSUE_SETS]
+    assert all(row.ratio_to_template == 1.0 for row in result.mapping)
+    assert all((row.mean_kpa is None) == (row.tissue_set not in pads) for row in result.mapping)
     assert len(result.warnings) == 1 and "no SWE table" in result.warnings[0]
     document = mapping_document(result)
     assert document["swe_provided"] is False and not any(r["measured"] for r in document["regions"])

@@ -155,6 +155,18 @@ the same collapse one increment further. The fix belongs to the materials (foref
 chamber law or SWE-personalised moduli, and a bulk modulus that keeps J near 1 — which on C3D4
 needs a locking-free element), not to the load path.
 
+**Forefoot pads at the seed 000 Table A1 cohort means** (``workers.template.materials``: hallux
+and lesser toes 14.1, MTH1 10.9, MTH2–3 12.3, MTH4–5 13.6 kPa; ν 0.495) made the stance sturdy:
+``podotwin simulate --solver fe --fe-frames 10 --fe-parallel 2`` on coarse converges **8 of 8
+loaded frames** in 348 s (ccx 502 s over both cores), frames 1–6 nominal (22–106 s), frames 7
+(−16.1°, 750 N) and 8 (pre-swing, −33°, 484 N, never converged before) on
+``halved_increments``; CF_z = GRF to 1e-7, CF/Σp·A 0.61–0.94. Regional peaks over the stance
+(kPa, frame in brackets): first toe 1,424 (8), toes 2–5 504 (7), MTH1 725 (7), MTH2–3 678 (7),
+MTH4–5 479 (2), midfoot 124 (2), heel 580 (1); the pre-swing hallux (the whole 484 N on the
+toes and MTH2–3) is the outlier. With the reshaped tarsus and the shorter dorsal fillet of
+issue 3 on the same pads, 7 of 8 converge (frames 4 and 6 on ``deeper_touch``; pre-swing fails
+every rung, ``softer_contact`` reaching 96 % of the load), against 3 of 8 with 3.2 kPa pads.
+
 C3D4 against C3D10 on the foot (volumetric locking; ``docs/fe_model.md``)
 -------------------------------------------------------------------------
 ``benchmarks/fe_locking.py`` shows C3D4 1.6–1.9× too stiff at ν = 0.495 and 3.6–5.3× at

@@ -96,8 +96,8 @@ Limitations
 * Peak pressures are far above seed 000 Table 3 on the template (``benchmarks/fast_gait.py``
   prints the comparison). In loading response the heel alone carries up to 0.75 BW on its
   rounded, not yet flattened contact; in terminal stance and pre-swing the forefoot carries
-  500–750 N on 1 600–3 700 mm² of contact; with the template's forefoot pads on the filled-muscle law
-  (μ = 3.2 kPa) the mean strain there is ~0.75, and the steep law (p ≈ 6μ at ε = 0.5, ≈ 1300μ
+  500–750 N on 1 600–3 700 mm² of contact; with forefoot pads on the filled-muscle law
+  (μ = 3.2 kPa, the template's pads until they took the Table A1 cohort means) the mean strain there was ~0.75, and the steep law (p ≈ 6μ at ε = 0.5, ≈ 1300μ
   at ε = 0.85) turns the spread of strains into MPa on a few columns (ε ≈ 0.85–0.88) while the
   median contact pressure is 35–55 kPa. Three things were tried: averaging the penetration over
   ~h (a non-local foundation, the load spreading independent columns lack) did not lower them
@@ -110,7 +110,7 @@ Limitations
 * p is the nominal stress (force per undeformed element area); the columns are aligned with the
   ground normal whatever the face's inclination; their confinement factor is that of a unit
   uniform strain over the contact set at the undeformed thickness; the template's forefoot pads
-  carry the soft filled-muscle law (μ = 3.2 kPa) until SWE personalises them.
+  carry the seed 000 Table A1 cohort-mean moduli (10.9–14.1 kPa) until SWE personalises them.
 * Strain is the column's mean compressive strain d/h, not the FE model's deep-tissue von Mises
   strain. Roll, viscous (QLV) effects and the moments of the tangential tractions are ignored.
 """

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from schemas.materials import COHORT_DEFAULT, TABLE_1_DEFAULT
 from workers.gait.loading import PHASES
 from workers.gait.metrics import LITERATURE_STUDIES, PLANTAR_REGIONS, TABLE_3_KPA, TABLE_3_STUDIES
 
@@ -272,7 +273,7 @@ def _materials_section(mapping: dict) -> Section:
         mat_rows.append([Cell(str(r.get("tissue_set", ""))), Cell(str(r.get("model", ""))),
                          Cell(fmt(None if r.get("mu_mpa") is None else 1000.0 * r["mu_mpa"], 2)),
                          Cell(fmt(r.get("alpha"), 2)), Cell(fmt(r.get("poisson"), 3)),
-                         Cell(how.replace("_", " "), "warn" if how == "table_1_default" else None),
+                         Cell(how.replace("_", " "), "warn" if how in (TABLE_1_DEFAULT, COHORT_DEFAULT) else None),
                          Cell(str(r.get("note", "")))])
     if mat_rows:
         section.blocks.append(Table(["Tissue set", "Law", "μ (kPa)", "α", "ν", "How", "Note"], mat_rows,

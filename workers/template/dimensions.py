@@ -27,7 +27,7 @@ Sources of the figures (normal adult feet):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

@@ -18,6 +18,17 @@ Two things the table does not give:
   initial shear modulus G = E / (2(1 + ν)) = 2(C10 + C01) and set C01 = 0 (the neo-Hookean limit),
   stated in the record's ``source``.
 
+* **Forefoot pads.** Table 1 has no entry for the plantar pads under the metatarsal heads and
+  the toes; read literally they would be "filled muscle" (E = 9.52 kPa, μ = 3.2 kPa). Seed 000's
+  own SWE measurements (Table A1) put that tissue at μ = 8.2–16.6 kPa, 3–5 times stiffer, and
+  at μ = 3.2 kPa (bulk modulus 0.32 MPa, of the order of the plantar pressure) the pads of the
+  FE stance lost up to 91 % of their volume (J = 0.09) and heel rise and pre-swing diverged
+  (``docs/fe_model.md``). So each pad takes the **Table A1 cohort mean** of the SWE site that
+  personalises it (:data:`COHORT_PAD_SITES`, the first choice of ``workers.materials``'
+  ``SWE_SOURCES``): hallux and lesser toes 14.1 kPa (big toe), MTH 1 10.9 kPa (first
+  metatarsal), MTH 2–3 12.3 kPa (mean of first and fourth), MTH 4–5 13.6 kPa (fourth); ν,
+  α and density stay those of filled muscle. A subject's SWE upload replaces them as before.
+
 The plastic part of the "elastic-plastic" bone law (Cowper–Symonds, seed 000 §2.1, C = 360.5,
 P = 3.6) has no yield stress in the table; only the strain-rate coefficients are recorded.
 """
@@ -25,9 +36,10 @@ P = 3.6) has no yield stress in the table; only the strain-rate coefficients are
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Literal
 
+from workers.table_a1 import TABLE_A1_SOURCE, cohort_mean_kpa
 from workers.template.dimensions import BONE_NAMES
 from workers.template.tissues import BONE_SET_PREFIX, SKIN_SET, SOFT_TISSUE_SETS
 
@@ -114,6 +126,15 @@ def ogden_from_table(name: str, density_g_per_mm3: float, youngs_modulus_mpa: fl
                     source=source)
 
 
+def ogden_from_shear(name: str, density_g_per_mm3: float, shear_modulus_mpa: float, poisson: float,
+                     source: str, alpha: float = OGDEN_ALPHA_HEEL_PAD) -> Material:
+    """First-order Ogden record whose μ is exactly ``shear_modulus_mpa`` (e.g. an SWE mean)."""
+    record = ogden_from_table(name, density_g_per_mm3, 2.0 * shear_modulus_mpa * (1.0 + poisson),
+                              poisson, source, alpha=alpha)
+    # ogden_from_table divides E by 2(1 + ν) again: put μ back so the record carries it unrounded.
+    return replace(record, ogden_mu_mpa=shear_modulus_mpa)
+
+
 def _cartilage() -> Material:
     youngs, poisson = 45.0, 0.4
     shear = youngs / (2.0 * (1.0 + poisson))
@@ -156,6 +177,32 @@ MACRO_CHAMBER = ogden_from_table(
     "Erdemir et al. 2006")
 CARTILAGE = _cartilage()
 
+#: Forefoot pad set → the seed 000 Table A1 SWE site(s) whose cohort mean sets its default μ
+#: (two sites: the mean of both). The same sites personalise the pads first (workers.materials).
+COHORT_PAD_SITES: dict[str, tuple[str, ...]] = {
+    "pad_hallux": ("big_toe",),
+    "pad_lesser_toes": ("big_toe",),
+    "pad_mth_1": ("first_metatarsal",),
+    "pad_mth_2_3": ("first_metatarsal", "fourth_metatarsal"),
+    "pad_mth_4_5": ("fourth_metatarsal",),
+}
+COHORT_PAD_MATERIAL = "forefoot_pad_table_a1_cohort_mean"
+
+
+def cohort_pad_shear_kpa(tissue_set: str) -> float:
+    """Default μ (kPa) of a forefoot pad: the mean over its sites of the Table A1 cohort means."""
+    sites = COHORT_PAD_SITES[tissue_set]
+    return sum(cohort_mean_kpa(site) for site in sites) / len(sites)
+
+
+def _cohort_pad(tissue_set: str) -> Material:
+    sites = " and ".join(COHORT_PAD_SITES[tissue_set])
+    return ogden_from_shear(
+        COHORT_PAD_MATERIAL, FILLED_MUSCLE.density_g_per_mm3, cohort_pad_shear_kpa(tissue_set) / 1000.0,
+        FILLED_MUSCLE.poisson,
+        f"{TABLE_A1_SOURCE}: mu = mean over the five subjects of {sites}; nu, alpha and density of "
+        f"filled muscle ({_TABLE_1} has no forefoot-pad entry; module docstring)")
+
 _SOFT_TISSUE_MATERIAL = {
     "fat_muscle": FILLED_MUSCLE,
     "heel_pad_micro_chamber": MICRO_CHAMBER,
@@ -167,9 +214,10 @@ _SOFT_TISSUE_MATERIAL = {
 def _default_materials() -> dict[str, Material]:
     table: dict[str, Material] = {SKIN_SET: SKIN, "cortical_bone": CORTICAL_BONE}
     for tissue in SOFT_TISSUE_SETS:
-        # The forefoot pads are plantar fat of the same "filled muscle" law (seed 000 Table 1
-        # has no separate entry); they are separate sets so SWE can personalise each region.
-        table[tissue] = _SOFT_TISSUE_MATERIAL.get(tissue, FILLED_MUSCLE)
+        if tissue in COHORT_PAD_SITES:
+            table[tissue] = _cohort_pad(tissue)
+        else:
+            table[tissue] = _SOFT_TISSUE_MATERIAL.get(tissue, FILLED_MUSCLE)
     for bone in BONE_NAMES:
         leg = bone in ("tibia", "fibula")
         table[f"{BONE_SET_PREFIX}{bone}"] = TIBIA_FIBULA if leg else TRABECULAR_BONE

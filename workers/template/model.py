@@ -40,6 +40,8 @@ from workers.vtu_files import write_vtu as write_vtu_file
 _PACKAGE_DIR = Path(__file__).resolve().parent
 # Modules that read the model but do not shape it; editing them must not invalidate the cache.
 _NOT_HASHED = frozenset({"stats.py", "render.py", "commands.py"})
+# Data outside the package that shapes the model too (the forefoot pads' Table A1 defaults).
+_HASHED_DATA = (_PACKAGE_DIR.parent / "table_a1.py",)
 _ARRAYS_FILE, _META_FILE = "model.npz", "model.json"
 CORTICAL_SET = "cortical_bone"
 
@@ -106,12 +108,12 @@ def _compact_mesh(nodes: np.ndarray, faces: np.ndarray) -> trimesh.Trimesh:
 
 
 def content_hash(level: str, dims: FootDimensions = REFERENCE) -> str:
-    """SHA-256 of the template's shaping source code, the dimensions, the level and gmsh."""
+    """SHA-256 of the template's shaping source code and data, the dimensions, the level and gmsh."""
     digest = hashlib.sha256()
-    for path in sorted(_PACKAGE_DIR.glob("*.py")):
-        if path.name not in _NOT_HASHED:
-            digest.update(path.name.encode())
-            digest.update(path.read_bytes())
+    shaping = [p for p in sorted(_PACKAGE_DIR.glob("*.py")) if p.name not in _NOT_HASHED]
+    for path in [*shaping, *_HASHED_DATA]:
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
     digest.update(repr(dims).encode())
     digest.update(repr(get_level(level)).encode())
     digest.update(gmsh.__version__.encode())

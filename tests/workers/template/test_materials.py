@@ -3,7 +3,8 @@
 import pytest
 
 from workers.template.dimensions import BONE_NAMES
-from workers.template.materials import (DEFAULT_MATERIALS, Material, materials_from_json,
+from workers.materials import SWE_SOURCES
+from workers.template.materials import (COHORT_PAD_SITES, DEFAULT_MATERIALS, Material, materials_from_json,
                                         materials_to_json)
 from workers.template.tissues import SOFT_TISSUE_SETS
 
@@ -30,6 +31,28 @@ def test_filled_muscle_and_chambers_are_seed_000_table_1_ogden():
     # Near incompressibility: D1 = 2/K with K = E/(3(1-2ν)).
     assert micro.ogden_d1_per_mpa == pytest.approx(2 * 3 * (1 - 2 * 0.499) / 0.0612)
     assert micro.ogden_alpha > 0
+
+
+def test_forefoot_pads_are_the_table_a1_cohort_means():
+    # Seed 000 Table A1 column means (kPa): big toe 70.6 / 5, first metatarsal 54.7 / 5,
+    # fourth metatarsal 67.9 / 5; MTH 2-3 lies between the first and fourth sites.
+    expected_kpa = {"pad_hallux": 14.12, "pad_lesser_toes": 14.12, "pad_mth_1": 10.94,
+                    "pad_mth_2_3": (10.94 + 13.58) / 2, "pad_mth_4_5": 13.58}
+    muscle = DEFAULT_MATERIALS["fat_muscle"]
+    for tissue_set, kpa in expected_kpa.items():
+        pad = DEFAULT_MATERIALS[tissue_set]
+        assert pad.model == "ogden" and pad.ogden_mu_mpa == pytest.approx(kpa / 1000)
+        assert (pad.poisson, pad.ogden_alpha, pad.density_g_per_mm3) == (
+            muscle.poisson, muscle.ogden_alpha, muscle.density_g_per_mm3)
+        bulk = 2 * pad.ogden_mu_mpa * (1 + pad.poisson) / (3 * (1 - 2 * pad.poisson))
+        assert pad.ogden_d1_per_mpa == pytest.approx(2 / bulk)
+        # 3-5 times the filled muscle that Table 1 read literally would give them.
+        assert 3.0 < pad.ogden_mu_mpa / muscle.ogden_mu_mpa < 5.0
+
+
+def test_pad_defaults_use_the_sites_that_personalise_them_first():
+    for tissue_set, sites in COHORT_PAD_SITES.items():
+        assert tuple(region.value for region in SWE_SOURCES[tissue_set][0]) == sites
 
 
 def test_bones_skin_cartilage_rows():
