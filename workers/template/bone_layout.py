@@ -16,7 +16,7 @@ Why not the dimensions' metatarsal bases: with the head centres fixed they imply
 lengths of ~79, 87, 78, 68 and 52 mm (MT1 far too long, MT5 far too short) and a transverse
 Lisfranc line, and leave no room for navicular and medial cuneiform between the talar head and
 MT1. Only their direction is used; the derived bases lie 2–15 mm from them, the talar head
-~12 mm behind the dimensions' point on the same neck axis, and the 5th metatarsal tuberosity
+~2 mm behind the dimensions' point on the same neck axis, and the 5th metatarsal tuberosity
 (which follows its base) ~24 mm behind the dimensions' point.
 
 Metatarsal lengths (proximal articular surface to the distal end of the head) of an adult male
@@ -44,9 +44,9 @@ and foot (Shepherd & Seedhom 1999, Ann Rheum Dis 58:27), so real gaps are 2–3 
 REFERENCE_FOOT_LENGTH_MM = 262.0
 METATARSAL_LENGTHS_MM = (63.0, 75.0, 70.0, 67.0, 64.0)
 """Proximal articular surface → distal end of the head, MT1..MT5 (see module docstring)."""
-NAVICULAR_THICKNESS_MM = 13.0  # antero-posterior at the centre (Sarrafian ch. 2: 12–15 mm)
-MEDIAL_CUNEIFORM_LENGTH_MM = 24.0  # Sarrafian ch. 2: ~24–26 mm along the medial column
-TALAR_HEAD_HALF_LENGTH_MM = 10.0  # head semi-axis along the neck (head ~20 mm long)
+NAVICULAR_THICKNESS_MM = 14.0  # antero-posterior at the centre (Sarrafian ch. 2: 12–15 mm)
+MEDIAL_CUNEIFORM_LENGTH_MM = 26.0  # Sarrafian ch. 2: ~24–26 mm along the medial column
+TALAR_HEAD_HALF_LENGTH_MM = 9.0  # head semi-axis along the neck (head ~18 mm long)
 PROXIMAL_PHALANX_FRACTION = (0.58, 0.56, 0.56, 0.57, 0.58)
 TOE_TIP_INSET_MM = 5.0  # distal phalanx tip to toe tip skin (pulp + nail bed ~4–6 mm)
 TOE_TIP_LIFT_MM = 1.5  # the tuft sits a little above the skin tip point

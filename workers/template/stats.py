@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import trimesh
 
+from workers.template.bone_measures import cuboid_border_lengths_mm, frontal_wedge_widths_mm, talus_length_mm
 from workers.template.quality import quality_summary
 
 SOFT_TISSUE_DENSITY_G_PER_CM3 = (1.05, 1.10)
@@ -354,6 +355,8 @@ TARGETS: dict[str, tuple[float, float | None, str]] = {
     "ball_width_mm": (95.0, 105.0, "≈38 % of foot length (Hawes & Sovak 1994)"),
     "heel_width_mm": (60.0, 70.0, "≈25 % of foot length (Hawes & Sovak 1994)"),
     "navicular_height_mm": (35.0, 50.0, "Williams & McClay 2000; Menz 1998"),
+    "talus_length_mm": (55.0, 64.0, "adult male talar length 60.9 ± 2.8 mm, female 54.4 ± 2.5 mm (3D CT, "
+                        "Liu et al. 2020, J Jilin Univ Med Ed 46:102): above the female mean, within 1 SD above the male"),
     "heel_pad_thickness_mm": (16.0, 23.0, "seed 004: 22.8 mm; Prichasuk 1994: 18–23 mm"),
     "mth2_pad_thickness_mm": (10.0, 15.0, "seed 004: 13.2 mm under the 2nd metatarsal head"),
     "calcaneal_inclination_deg": (15.0, 25.0, "20.3° ± 4.8° (Steel et al. 1980)"),
@@ -426,7 +429,33 @@ def _bone_figures(bones: Mapping[str, trimesh.Trimesh], skin: trimesh.Trimesh) -
         "medial_malleolus_height_mm": medial,
         "lateral_malleolus_height_mm": lateral,
         "lateral_malleolus_lower": lateral < medial,
+        **_tarsal_figures(bones),
     }
+
+
+CUNEIFORMS = ("medial_cuneiform", "intermediate_cuneiform", "lateral_cuneiform")
+
+
+def _tarsal_figures(bones: Mapping[str, trimesh.Trimesh]) -> dict[str, Any]:
+    """Talar length and volume, cuneiform wedge widths and cuboid border lengths
+    (:mod:`workers.template.bone_measures`); None for a bone the model does not have."""
+    figures: dict[str, Any] = {"talus_length_mm": None, "talus_volume_cm3": None,
+                               "cuboid_medial_border_mm": None, "cuboid_lateral_border_mm": None}
+    if "talus" in bones:
+        figures["talus_length_mm"] = talus_length_mm(bones["talus"])
+        figures["talus_volume_cm3"] = abs(float(bones["talus"].volume)) / 1000.0
+    for name in CUNEIFORMS:
+        widths = frontal_wedge_widths_mm(bones[name]) if name in bones else (None, None)
+        figures[f"{name}_plantar_width_mm"], figures[f"{name}_dorsal_width_mm"] = widths
+    if "cuboid" in bones:
+        figures["cuboid_medial_border_mm"], figures["cuboid_lateral_border_mm"] = cuboid_border_lengths_mm(bones["cuboid"])
+    w = {k: v for k, v in figures.items() if k.endswith("_width_mm")}
+    figures["cuneiforms_wedge_shaped"] = None not in w.values() and bool(
+        w["medial_cuneiform_plantar_width_mm"] > w["medial_cuneiform_dorsal_width_mm"]
+        and all(w[f"{n}_dorsal_width_mm"] > w[f"{n}_plantar_width_mm"] for n in CUNEIFORMS[1:]))
+    figures["cuboid_medial_border_longer"] = figures["cuboid_medial_border_mm"] is not None and bool(
+        figures["cuboid_medial_border_mm"] > figures["cuboid_lateral_border_mm"])
+    return figures
 
 
 def template_stats(model: Any) -> dict[str, Any]:
@@ -493,6 +522,11 @@ def template_stats(model: Any) -> dict[str, Any]:
                             "source": f"issue 3: element count of the {model.level} level"}
     checks["lateral_malleolus_lower"] = _flag(figures["lateral_malleolus_lower"],
                                               "lateral tip ~1 cm below the medial (Sarrafian 2011, ch. 2)")
+    checks["cuneiforms_wedge_shaped"] = _flag(figures["cuneiforms_wedge_shaped"],
+                                              "frontal section: medial base plantar, intermediate and lateral base "
+                                              "dorsal (Sarrafian 2011, ch. 2)")
+    checks["cuboid_medial_border_longer"] = _flag(
+        figures["cuboid_medial_border_longer"], "cuboid medial border ~30 mm, lateral ~20 mm (Sarrafian 2011, ch. 2)")
     checks["unique_landmark_names"] = _flag(figures["unique_landmark_names"], "issue 3: landmark names unique")
     checks["plantar_regions_non_empty"] = _flag(not figures["plantar_regions_missing"],
                                                 "issue 3: the 7 regions of seed 000 Table 3, each non-empty")

@@ -11,9 +11,11 @@ from scipy.spatial import cKDTree
 
 from workers.errors import TemplateError
 from workers.template.bone_layout import JOINT_GAP_MM, compute_layout
-from workers.template.bone_primitives import unit
+from workers.template.bone_measures import cuboid_border_lengths_mm, frontal_wedge_widths_mm, talus_length_mm
+from workers.template.bone_primitives import unit, wedge
 from workers.template.bones import build_bones, simplify_surface
 from workers.template.dimensions import BONE_NAMES, REFERENCE, FootDimensions
+from workers.template.stats import TARGETS
 
 
 @pytest.fixture(scope="module")
@@ -277,3 +279,55 @@ def test_no_feature_thinner_than_2mm(bones, name):
     thickness = np.linalg.norm(hits - origins[index], axis=1)
     assert len(thickness) >= 0.95 * len(faces)
     assert np.percentile(thickness, 2) >= 2.0
+
+
+# --- tarsal bone shapes (issue 3: credible tarsus) ---------------------------------------------
+
+def test_talus_length_and_volume_are_adult_male(bones):
+    # Talar length (posterior process to the head, along the long axis): adult male 60.9 ± 2.8 mm,
+    # female 54.4 ± 2.5 mm (3D CT, Liu et al. 2020); stats.TARGETS["talus_length_mm"]. The issue
+    # puts an adult male talus at ~30–36 cm³.
+    talus = bones["talus"]
+    low, high = TARGETS["talus_length_mm"][:2]
+    assert low <= talus_length_mm(talus) <= high
+    assert 28.0 <= talus.volume / 1000.0 <= 36.0
+    # Body ~40–44 mm wide across the malleolar facets (Liu et al. 2020: 43.0 ± 2.6 mm), measured
+    # behind the neck so the medially turned head does not count.
+    body = talus.vertices[talus.vertices[:, 0] < REFERENCE.ankle_joint_center[0] + 12.0]
+    assert 36.0 <= np.ptp(body[:, 1]) <= 46.0
+
+
+@pytest.mark.parametrize("name, base", [("medial_cuneiform", "plantar"), ("intermediate_cuneiform", "dorsal"),
+                                        ("lateral_cuneiform", "dorsal")])
+def test_cuneiforms_are_wedges_in_frontal_section(bones, name, base):
+    # Sarrafian ch. 2: the intermediate and lateral cuneiforms have a broad dorsal base and a narrow
+    # plantar edge (the keystones of the transverse arch); the medial one the reverse.
+    plantar, dorsal = frontal_wedge_widths_mm(bones[name])
+    wide, narrow = (plantar, dorsal) if base == "plantar" else (dorsal, plantar)
+    assert wide >= 1.3 * narrow, (plantar, dorsal)
+    assert narrow >= 4.0  # a blunt edge, not a blade (the mesher and the thickness rule need it)
+
+
+def test_lateral_cuneiform_is_longer_than_the_intermediate(bones):
+    # Intermediate ~16 mm, lateral ~20 mm (Sarrafian ch. 2): the second TMT joint is recessed.
+    lengths = {n: np.ptp(bones[n].vertices @ unit(REFERENCE.metatarsal_head_centers[i] - np.asarray(
+        REFERENCE.metatarsal_base_centers[i]))) for i, n in ((1, "intermediate_cuneiform"), (2, "lateral_cuneiform"))}
+    assert lengths["lateral_cuneiform"] >= lengths["intermediate_cuneiform"] + 2.0, lengths
+
+
+def test_cuboid_medial_border_is_longer_than_the_lateral(bones):
+    # Sarrafian ch. 2: medial border ~30 mm, lateral ~20 mm; the calcaneal process extends the
+    # medial border back under the anterior process of the calcaneus.
+    medial, lateral = cuboid_border_lengths_mm(bones["cuboid"])
+    assert medial >= lateral + 4.0, (medial, lateral)
+    assert 25.0 <= medial <= 40.0
+
+
+def test_wedge_primitive_is_an_exact_distance():
+    part = wedge((0.0, 0.0, 0.0), 10.0, 3.0, 6.0, 5.0, rounding=0.0)
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 6.0, 5.0], [0.0, 4.5, 0.0], [0.0, 0.0, 7.0], [12.0, 0.0, 0.0],
+                       [0.0, 4.0, -5.0]])
+    # Centre (nearest face: the slanted side at distance 4.5·cos), corner, side, top, end, below a corner.
+    side_normal = np.array([10.0, -3.0]) / np.hypot(10.0, 3.0)
+    expected = [-(np.array([4.5, 0.0]) @ side_normal), 0.0, 0.0, 2.0, 2.0, 1.0 * side_normal[0]]
+    assert part.sdf(points) == pytest.approx(expected, abs=1e-9)

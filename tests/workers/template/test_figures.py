@@ -44,6 +44,15 @@ def test_navicular_height(figures):
     assert 35.0 <= figures["navicular_height_mm"] <= 50.0
 
 
+def test_talus_length_on_the_meshed_bones(figures):
+    # Adult male 60.9 ± 2.8 mm (3D CT, Liu et al. 2020); the remeshed talus of the volume mesh, as
+    # `template stats` reports it.
+    check = figures["checks"]["talus_length_mm"]
+    assert check["pass"] and 55.0 <= figures["talus_length_mm"] <= 64.0
+    assert figures["checks"]["cuneiforms_wedge_shaped"]["pass"]
+    assert figures["checks"]["cuboid_medial_border_longer"]["pass"]
+
+
 def test_lateral_malleolus_lower_than_medial(figures):
     # The fibular malleolus reaches ~1 cm further down than the tibial (Sarrafian 2011, ch. 2).
     assert figures["lateral_malleolus_height_mm"] < figures["medial_malleolus_height_mm"]

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from schemas.landmarks import LandmarkDefinition
-from workers.template import stats
+from workers.template import bone_measures, stats
 
 
 def _box(lo, hi, subdivisions=0):
@@ -191,3 +191,41 @@ def test_bone_clearances_measure_skin_cover_and_joint_gaps():
     assert result["bone_vertices_outside_skin"] > 0
     overlapping = stats.bone_clearances(skin, {"a": bones["a"], "b": _box((58, -10, 20), (100, 10, 40), 1)})
     assert overlapping["min_joint_gap_mm"] == pytest.approx(-2.0)  # 2 mm of interpenetration
+
+
+# --- tarsal bone measures (workers.template.bone_measures) -------------------------------------
+
+def _prism(section_yz, length):
+    """Convex prism along x (0..length) over a (y, z) polygon."""
+    points = [(x, y, z) for x in (0.0, length) for y, z in section_yz]
+    return trimesh.convex.convex_hull(np.array(points, float))
+
+
+def test_talus_length_is_measured_along_the_long_axis_not_the_box():
+    box = _box((0, 0, 0), (60, 24, 20))
+    box.apply_transform(trimesh.transformations.rotation_matrix(np.radians(25), [0, 0, 1]))
+    assert np.ptp(box.vertices[:, 0]) > 62.0  # the axis-aligned extent would be too long
+    assert bone_measures.talus_length_mm(box) == pytest.approx(60.0, abs=1e-6)
+
+
+def test_frontal_wedge_widths_read_the_trapezoid():
+    # Base dorsal: 16 mm wide at the top (z = 20), 6 mm at the bottom; widths at 20 % and 80 % height.
+    wedge = _prism([(-3, 0), (3, 0), (8, 20), (-8, 20)], 18.0)
+    plantar, dorsal = bone_measures.frontal_wedge_widths_mm(wedge)
+    assert plantar == pytest.approx(8.0) and dorsal == pytest.approx(14.0)
+    flipped = wedge.copy()
+    flipped.vertices[:, 2] *= -1.0
+    flipped.invert()
+    assert bone_measures.frontal_wedge_widths_mm(flipped) == pytest.approx((14.0, 8.0))
+
+
+def test_cuboid_borders_follow_the_bone_not_the_foot_axis():
+    # Seen from above a trapezoid: medial border (y = +10) 40 mm, lateral (y = -10) 28 mm, 15 mm high,
+    # turned 30° laterally as a cuboid points antero-laterally.
+    outline = [(0, 10), (40, 10), (34, -10), (6, -10)]
+    points = np.array([(x, y, z) for x, y in outline for z in (0.0, 15.0)], float)
+    cuboid = trimesh.convex.convex_hull(points).subdivide().subdivide().subdivide()  # area-weighted PCA needs faces
+    cuboid.apply_transform(trimesh.transformations.rotation_matrix(np.radians(-30), [0, 0, 1]))
+    medial, lateral = bone_measures.cuboid_border_lengths_mm(cuboid)
+    # The lateral slab (4 mm of the 20 mm width) reaches where the oblique faces are 30.4 mm apart.
+    assert medial == pytest.approx(40.0, abs=0.5) and 28.0 <= lateral <= 30.5
