@@ -197,9 +197,11 @@ def _body_parts(dims: FootDimensions):
     # DORSAL_TISSUE_MM), the MTH1 and MTH5 pads widened to give the ball width, and a transverse
     # roll under all heads so the ball contact is one band.
     parts.extend(_forefoot_parts(dims))
-    # Ankle front over the talar neck and head: joins the dorsum to the leg.
+    # Ankle front over the talar neck and head: joins the dorsum to the leg. It ends at the
+    # talonavicular joint: reaching 22 mm farther, it left 22 mm of tissue over the navicular and
+    # 30 mm over the lateral cuneiform (dorsal cover is ~5–10 mm, Sarrafian ch. 8); now 11 / 20 mm.
     parts.append(lambda p: implicit.sdf_ellipsoid(
-        p, (ankle[0] + 22.0, ankle[1] + 2.0, ankle[2] - 8.0), (36.0, 33.0, 30.0)))
+        p, (ankle[0] + 14.0, ankle[1] + 2.0, ankle[2] - 8.0), (30.0, 33.0, 30.0)))
     # Leg: an ellipsoid whose equator is the cut section, tapering towards the ankle.
     leg_half_height = leg_c[2] - ankle[2] + 30.0
     parts.append(lambda p: implicit.sdf_ellipsoid(p, leg_c, (leg_rx, leg_ry, leg_half_height)))
