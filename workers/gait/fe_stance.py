@@ -167,6 +167,16 @@ toes and MTH2–3) is the outlier. With the reshaped tarsus and the shorter dors
 issue 3 on the same pads, 7 of 8 converge (frames 4 and 6 on ``deeper_touch``; pre-swing fails
 every rung, ``softer_contact`` reaching 96 % of the load), against 3 of 8 with 3.2 kPa pads.
 
+Why Σ p·A ≠ CF, looked at once more (frame 2, reshaped tarsus): integrating the penalty law
+p = K·g exactly over each slave triangle, with g from the frd's DISP and the plate's top, gives
+0.73–1.23× CF_z over the foot-flat frames (1.00 at frame 2 only by cancellation) and 3× at heel
+rise: the heel and midfoot come out 2–4× below the nodal mean, and four lesser-toe pulp
+nodes (the lowest of the posed foot, z ≈ 0.1 mm) end 0.8–3.8 mm inside the plate with zero
+CPRESS: ccx's few integration points per coarse slave face stay out of the plate while a node
+between them is in. So the pressures cannot be recovered from the geometry either; the nodal
+CPRESS mean stays, with ``scale_to_contact_force`` as the documented correction, and the toe
+pulps want finer slave faces.
+
 C3D4 against C3D10 on the foot (volumetric locking; ``docs/fe_model.md``)
 -------------------------------------------------------------------------
 ``benchmarks/fe_locking.py`` shows C3D4 1.6–1.9× too stiff at ν = 0.495 and 3.6–5.3× at
