@@ -13,6 +13,7 @@ fragile one, issue 6), so ``frames_converged`` tells how much of the stance is r
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from pathlib import Path
 
@@ -33,6 +34,8 @@ def add_arguments(sub) -> None:
                      help="fe: soft-tissue tetrahedra, linear (default) or quadratic (C3D10: less "
                           "volumetric locking near incompressibility, several times slower; "
                           "docs/fe_model.md)")
+    sub.add_argument("--fe-no-shear", action="store_true",
+                     help="fe: hold the plate horizontally instead of force-driving it to the AP/ML GRF")
     sub.add_argument("--fe-scale-to-contact-force", action="store_true",
                      help="fe: scale each frame's pressures so Σp·A equals ccx's contact force")
 
@@ -55,11 +58,12 @@ def run_fe(args: argparse.Namespace) -> tuple[dict, list[str]]:
                                 element=args.fe_element,
                                 timeout_s=args.fe_timeout_s, threads=args.fe_threads,
                                 scale_to_contact_force=args.fe_scale_to_contact_force,
-                                parallel_frames=args.fe_parallel)
+                                parallel_frames=args.fe_parallel, shear=not args.fe_no_shear)
     files = write_gait_outputs(result.metrics, result.elements, out)
     files.append(write_csv(out / "results" / "fe_frames.csv", FRAME_COLUMNS, frame_table(result)))
     loaded = [r for r in result.frames if r.load.vertical_force_n > 1.0]
     errors = [r.force_balance_error for r in loaded if r.ok]
+    shear_errors = [r.shear_error_n for r in loaded if r.ok and not math.isnan(r.shear_error_n)]
     summary = result.metrics.summary()
     document = {**summary, "solver": "fe", "model": args.model, "level": model.level,
                 "element": args.fe_element,
@@ -71,6 +75,8 @@ def run_fe(args: argparse.Namespace) -> tuple[dict, list[str]]:
                 "frames_with_fallback": {str(r.frame): r.fallback for r in result.frames
                                          if r.ok and r.fallback not in (None, "nominal")},
                 "force_balance_max_error_per_frame": max(errors) if errors else None,
+                "shear_imposed": not args.fe_no_shear,
+                "shear_max_error_n": max(shear_errors) if shear_errors else None,
                 "ccx_seconds": round(sum(r.seconds for r in result.frames), 2),
                 "wall_seconds": time.perf_counter() - start, "out": str(out),
                 "warnings": result.warnings,

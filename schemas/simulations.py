@@ -34,6 +34,8 @@ class FeGaitOptions(BaseModel):
                                     "locking near incompressibility, several times slower)")
     scale_to_contact_force: bool = Field(
         default=False, description="Scale each frame's pressures so that Σp·A equals ccx's contact force")
+    shear: bool = Field(default=True, description="Force-drive the plate horizontally to the AP/ML GRF "
+                                                  "(false: held; the shear is then frictional only)")
     parallel_frames: int = Field(default=1, ge=1, le=8, description="ccx jobs the worker runs at once")
 
     def required_inputs(self) -> list[str]:

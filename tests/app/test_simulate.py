@@ -3,6 +3,7 @@ contract (ccx faked), and a solver not built yet refusing with its issue."""
 
 from __future__ import annotations
 
+import csv
 import json
 
 import pytest
@@ -65,8 +66,13 @@ def test_fe_stance_command_prints_the_contract_and_flags_failed_frames(tmp_path,
     assert set(document["peak_pressure_kpa"]) == {"first_toe", "toes_2_5", "mth_1", "mth_2_3", "mth_4_5",
                                                   "midfoot", "heel"}
     assert document["peak_pressure_kpa"]["midfoot"] == 0.0 < document["peak_pressure_kpa"]["heel"]
-    rows = (tmp_path / "results" / "fe_frames.csv").read_text().splitlines()
-    assert len(rows) == 6 and rows[3].split(",")[3] == "failed"
+    with open(tmp_path / "results" / "fe_frames.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 5 and rows[2]["status"] == "failed"
+    # The fake frames carry no shear: the imposed AP/ML GRF shows up as the shear error.
+    assert document["shear_imposed"] is True
+    assert document["shear_max_error_n"] == pytest.approx(max(
+        np.hypot(float(r["grf_x_n"]), float(r["grf_y_n"])) for r in rows if r["status"] == "ok"), abs=0.01)
     assert any("frame 2" in w and "failed" in w for w in document["warnings"])
 
 

@@ -19,8 +19,9 @@ the foot is written already *posed* at the frame's foot angle about the ankle po
 frame (the leg is fixed, the ground moves); step 1, *touch*: the plate displaced up by
 :data:`CLOSURE_MM` (with ``Controls.toes_flat`` at heel rise, the toes' hinge rotation driven
 too and the plate following their lowest face, an ``*AMPLITUDE``); step 2, *load*: the plate's
-vertical dof force-driven to the frame's vertical GRF, its rotations and horizontal
-translations held (frictional shear only: the AP/ML GRF is not imposed). ``C3D10`` decks get
+vertical dof force-driven to the frame's vertical GRF and, with friction and a
+``FrameLoad.horizontal_force_n``, its horizontal dofs to the AP/ML GRF (else held: frictional
+shear only); its rotations held. ``C3D10`` decks get
 ccx's user average force in the touch step (:data:`QUADRATIC_TOUCH_AVERAGE_FORCE_N`).
 
 Units mm, N, s, t, MPa. Node ids: model node ``i`` is ``i + 1`` (only the nodes of kept
@@ -79,10 +80,20 @@ class FrameLoad:
         about the ankle point.
     vertical_force_n : float
         Vertical GRF the plate is force-driven to.
+    horizontal_force_n : (float, float)
+        Anterior–posterior (x) and medio-lateral (y) GRF on the foot (foot frame, + anterior,
+        + medial). Not zero and with friction: the plate's horizontal dofs are force-driven to
+        them in the load step, so the foot is sheared through the frictional contact; otherwise
+        (frictionless, or the default 0, 0) they are held and the shear is frictional only.
     """
 
     foot_angle_deg: float
     vertical_force_n: float
+    horizontal_force_n: tuple[float, float] = (0.0, 0.0)
+
+    def sheared(self, controls: "Controls") -> bool:
+        """Whether the load step force-drives the plate horizontally (see the attribute)."""
+        return bool(controls.friction) and any(abs(f) > 0.0 for f in self.horizontal_force_n)
 
 
 @dataclass(frozen=True)
@@ -345,15 +356,20 @@ def _frame_steps(load: FrameLoad, controls: Controls, bones_ref: int, bones_rot:
         touch = ["*STATIC", "0.1, 1., 1e-4, 0.1", *field_controls, "*BOUNDARY, OP=NEW", *bones,
                  *_hold(plate_ref, (1, 2)), *_hold(plate_rot, (1, 2, 3)),
                  "*BOUNDARY, AMPLITUDE=plate_touch", f"{plate_ref}, 3, 3, 1."]
+    if load.sheared(controls):
+        horizontal, held = "horizontal plate force-driven to the AP/ML GRF", []
+        shear = [f"{plate_ref}, {dof}, {fmt_number(force)}"
+                 for dof, force in zip((1, 2), load.horizontal_force_n)]
+    else:
+        horizontal, held, shear = "horizontal plate held (frictional shear only)", _hold(plate_ref, (1, 2)), []
     return [*amplitude, "** ---- step 1: plate up to a light displacement-driven contact",
             "*STEP, NLGEOM, INC=200", *touch, *requests, "*END STEP",
-            "** ---- step 2: plate force-driven to the vertical GRF; horizontal plate held "
-            "(frictional shear only), rotations held",
+            f"** ---- step 2: plate force-driven to the vertical GRF; {horizontal}, rotations held",
             "*STEP, NLGEOM, INC=1000", "*STATIC",
             ", ".join(fmt_number(v) for v in (controls.initial_increment or controls.load_increment,
                                                1.0, controls.min_increment,
                                                controls.load_increment)),
-            *reset, "*BOUNDARY, OP=NEW", *bones, *_hold(plate_ref, (1, 2)), *_hold(plate_rot, (1, 2, 3)),
-            "*CLOAD, OP=NEW", f"{plate_ref}, 3, {fmt_number(load.vertical_force_n)}",
+            *reset, "*BOUNDARY, OP=NEW", *bones, *held, *_hold(plate_rot, (1, 2, 3)),
+            "*CLOAD, OP=NEW", *shear, f"{plate_ref}, 3, {fmt_number(load.vertical_force_n)}",
             "*NODE FILE", "U", "*EL FILE", "E", "*CONTACT FILE", "CDIS, CSTR",
             *requests, "*END STEP"]

@@ -15,8 +15,8 @@ touches and is then loaded to the frame's vertical GRF. Frames can therefore run
 and a failed frame does not poison the next. The price is path dependence:
 with friction the tangential tractions depend on the slip history, and a chained stance would
 carry the heel's sticking zone of loading response into mid stance, and the sign change of the
-AP shear. Here each frame's shear is that of a proportional load from touch, and the AP/ML GRF
-is not imposed (the plate's horizontal dofs are held: shear is frictional only). That is
+AP shear. Here each frame's shear is that of a proportional load from touch to the frame's
+AP/ML GRF (the plate's horizontal dofs force-driven, ``FrameLoad.horizontal_force_n``). That is
 accepted in this first step because the normal pressures — what Table 3 and eq. 2.1 use —
 depend on the shear only through the tissue's lateral spreading (μ = 0.6 against stick slope
 ≤ 0.1 MPa/mm, issue 6); chaining (one ccx job, one step per frame) is the next step to check it.
@@ -166,6 +166,18 @@ MTH4–5 479 (2), midfoot 124 (2), heel 580 (1); the pre-swing hallux (the whole
 toes and MTH2–3) is the outlier. With the reshaped tarsus and the shorter dorsal fillet of
 issue 3 on the same pads, 7 of 8 converge (frames 4 and 6 on ``deeper_touch``; pre-swing fails
 every rung, ``softer_contact`` reaching 96 % of the load), against 3 of 8 with 3.2 kPa pads.
+
+**With the AP/ML GRF imposed** (the default since: the plate's horizontal dofs force-driven,
+friction 0.6, stick slope 0.1 MPa/mm), same command on the reshaped tarsus: 7 of 8 loaded
+frames in 301 s (ccx 462 s), frames 1–5 nominal, 6 ``deeper_touch``, 7 ``toes_flat``,
+pre-swing failing every rung; CF_x, CF_y equal the AP/ML GRF to 1e-4 N in every converged
+frame (|GRF_xy| up to 127 N, braking −122 N at frame 2, propulsion +115 N at frame 7).
+Regional peaks over the stance (kPa, without → with the shear): first toe 821 → 379, toes 2–5
+1,351 → 638, MTH1 550 → 553, MTH2–3 770 → 1,119, MTH4–5 380 → 425, midfoot 127 → 192,
+heel 409 → 446; inside the literature corridors of Table 3 with the shear: first toe (all
+three studies) and MTH4–5 (Bryant); the forefoot peaks come from the heel-rise frames, whose
+rung changed (frame 7 ``nominal`` → ``toes_flat``), so they say more about those frames'
+fragility than about the shear.
 
 Why Σ p·A ≠ CF, looked at once more (frame 2, reshaped tarsus): integrating the penalty law
 p = K·g exactly over each slave triangle, with g from the frd's DISP and the plate's top, gives
@@ -321,6 +333,14 @@ class FrameResult:
         return float(self.contact_force_n[2] / self.pressure_force_n)
 
     @property
+    def shear_error_n(self) -> float:
+        """|CF_xy − GRF_xy| (N) when the AP/ML GRF was imposed, else NaN."""
+        imposed = self.fallback != "frictionless" and any(self.load.horizontal_force_n)
+        if not self.ok or not imposed or self.load.vertical_force_n <= UNLOADED_N:
+            return float("nan")
+        return float(np.hypot(*(self.contact_force_n[:2] - np.asarray(self.load.horizontal_force_n))))
+
+    @property
     def force_balance_error(self) -> float:
         """|CF_z − GRF_z| / GRF_z (NaN for an unloaded or failed frame)."""
         if not self.ok or self.load.vertical_force_n <= UNLOADED_N:
@@ -451,15 +471,14 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
                        element: Element = "C3D4", controls: Controls = Controls(),
                        timeout_s: float = 600.0, memory_mb: int = DEFAULT_MEMORY_MB,
                        threads: int = 1, scale_to_contact_force: bool = False,
-                       parallel_frames: int = 1) -> FeStanceResult:
+                       parallel_frames: int = 1, shear: bool = True) -> FeStanceResult:
     """FE stance of ``model`` under ``loading`` (a ``GaitLoading``), frame by frame.
 
     Parameters
     ----------
     model : TemplateModel
     loading : GaitLoading
-        Foot angle and vertical GRF per frame (seed 000 §2.2); AP/ML are not imposed (module
-        docstring), which the result's warnings say.
+        Foot angle and GRF per frame (seed 000 §2.2).
     workdir : Path
         ``workdir/frame<k>/<fallback>/`` per attempt.
     frames : sequence of int, optional
@@ -478,6 +497,9 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
     scale_to_contact_force : bool
         Metrics on pressures scaled per frame by ``FrameResult.pressure_scale`` (module
         docstring); a warning records it.
+    shear : bool
+        Force-drive the plate horizontally to the AP/ML GRF (``FrameLoad.horizontal_force_n``;
+        a frictionless fallback cannot, and says so); ``False`` holds it (shear frictional only).
     parallel_frames : int
         ccx jobs run at once. Frames start from the undeformed model (module docstring), so
         they are independent; each ccx is a subprocess in its own folder, so threads suffice.
@@ -495,15 +517,17 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
         raise InputError(f"parallel_frames must be at least 1, got {parallel_frames}", field="parallel_frames")
 
     def one_frame(t: int) -> FrameResult:
-        load = FrameLoad(float(loading.foot_angle_deg[t]), float(loading.grf_n[t, 2]))
+        horizontal = (float(loading.grf_n[t, 0]), float(loading.grf_n[t, 1])) if shear else (0.0, 0.0)
+        load = FrameLoad(float(loading.foot_angle_deg[t]), float(loading.grf_n[t, 2]), horizontal)
         return run_frame(mesh, load, Path(workdir) / f"frame{t:03d}", frame=t, elements=elements,
                          controls=controls, timeout_s=timeout_s, memory_mb=memory_mb, threads=threads,
                          strain_nodes=strain_nodes)
 
     with ThreadPoolExecutor(max_workers=parallel_frames) as pool:
         results = list(pool.map(one_frame, chosen))  # in frame order, whatever finishes first
-    warnings = ["FE stance: the AP/ML GRF is not imposed (plate held horizontally; shear is "
-                "frictional only); frames start undeformed (no slip history)",
+    warnings = [("FE stance: the AP/ML GRF is imposed on the plate through friction 0.6"
+                 if shear else "FE stance: the AP/ML GRF is not imposed (plate held horizontally; "
+                 "shear is frictional only)") + "; frames start undeformed (no slip history)",
                 ("FE stance: toes on an experimental MTP hinge" if mtp_hinge else
                  "FE stance: all bones are one rigid body (no MTP hinge)") + "; no skin shell"]
     for r in results:
@@ -513,7 +537,9 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
         elif r.fallback not in (None, "nominal"):
             warnings.append(f"frame {r.frame}: converged only with fallback {r.fallback!r}"
                             + (" (MTP dorsiflexion imposed: toes laid flat on the plate, not "
-                               "free on the windlass spring)" if r.fallback == "toes_flat" else ""))
+                               "free on the windlass spring)" if r.fallback == "toes_flat" else "")
+                            + (" (no AP/ML GRF: a frictionless contact carries no shear)"
+                               if shear and r.fallback == "frictionless" else ""))
     out = FeStanceResult(frames=results, elements=elements, mesh=mesh, warnings=warnings)
     scales = [r.pressure_scale for r in results if r.ok and r.pressure_force_n > 0]
     if scales:
@@ -536,8 +562,9 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
 
 
 #: Columns of :func:`frame_table` (``results/fe_frames.csv`` of the command line and the job).
-FRAME_COLUMNS = ["frame", "foot_angle_deg", "grf_z_n", "status", "fallback", "contact_force_z_n",
-                 "force_balance_error", "cf_over_sum_pa", "seconds"]
+FRAME_COLUMNS = ["frame", "foot_angle_deg", "grf_x_n", "grf_y_n", "grf_z_n", "status", "fallback",
+                 "contact_force_x_n", "contact_force_y_n", "contact_force_z_n", "force_balance_error",
+                 "shear_error_n", "cf_over_sum_pa", "seconds"]
 
 
 def frame_table(result: FeStanceResult) -> list[list]:
@@ -545,9 +572,10 @@ def frame_table(result: FeStanceResult) -> list[list]:
     def blank_nan(value: float, digits: int):
         return "" if np.isnan(value) else round(float(value), digits)
 
-    return [[r.frame, round(r.load.foot_angle_deg, 3), round(r.load.vertical_force_n, 3),
-             "ok" if r.ok else "failed", r.fallback or "", round(float(r.contact_force_n[2]), 3),
-             blank_nan(r.force_balance_error, 6), blank_nan(r.pressure_scale, 4), round(r.seconds, 2)]
+    return [[r.frame, round(r.load.foot_angle_deg, 3), *(round(f, 3) for f in r.load.horizontal_force_n),
+             round(r.load.vertical_force_n, 3), "ok" if r.ok else "failed", r.fallback or "",
+             *(round(float(f), 3) for f in r.contact_force_n), blank_nan(r.force_balance_error, 6),
+             blank_nan(r.shear_error_n, 3), blank_nan(r.pressure_scale, 4), round(r.seconds, 2)]
             for r in result.frames]
 
 

@@ -125,6 +125,22 @@ def test_deck_cards_and_ccx_reads_it(ccx_installed, coarse_template, mesh, tmp_p
                           Controls(stick_slope=0.3))
 
 
+def test_ap_ml_grf_force_drives_the_plate_only_with_friction(coarse_template, mesh, tmp_path):
+    """The load step's plate cards: horizontal dofs held (no shear, or frictionless) or loaded."""
+    def load_step(deck):
+        return deck.path.read_text().split("** ---- step 2")[1]
+
+    sheared = FrameLoad(0.0, 533.0, (41.5, -12.25))
+    step = load_step(write_stance_deck(mesh, sheared, tmp_path / "shear.inp"))
+    plate = write_stance_deck(mesh, sheared, tmp_path / "shear.inp").plate_ref
+    assert f"*CLOAD, OP=NEW\n{plate}, 1, 41.5\n{plate}, 2, -12.25\n{plate}, 3, 533." in step
+    assert f"{plate}, 1, 1, 0." not in step and f"{plate}, 2, 2, 0." not in step
+    for load, controls in ((FrameLoad(0.0, 533.0), Controls()), (sheared, Controls(friction=None))):
+        step = load_step(write_stance_deck(mesh, load, tmp_path / "held.inp", controls))
+        assert f"{plate}, 1, 1, 0.\n{plate}, 2, 2, 0." in step
+        assert f"*CLOAD, OP=NEW\n{plate}, 3, 533." in step
+
+
 def test_mtp_hinge_deck_has_two_rigid_bodies_and_reads(ccx_installed, coarse_template, mesh,
                                                        tmp_path):
     """Experimental two-body skeleton: the phalanges hinged to the rest at the MTP line."""
@@ -161,8 +177,11 @@ def test_mid_stance_frame_balances_force_and_loads_heel_and_forefoot(ccx_install
                                                                      tmp_path, monkeypatch):
     loading = normative_loading(BODY_MASS_KG, n_frames=21)
     t = loading.phase_frames["mid_stance"]
-    load = FrameLoad(float(loading.foot_angle_deg[t]), float(loading.grf_n[t, 2]))
+    # The whole GRF, as simulate_fe_stance imposes it: the AP/ML part through friction.
+    load = FrameLoad(float(loading.foot_angle_deg[t]), float(loading.grf_n[t, 2]),
+                     (float(loading.grf_n[t, 0]), float(loading.grf_n[t, 1])))
     assert abs(load.foot_angle_deg) < 1.0 and 400 < load.vertical_force_n < 700
+    assert np.hypot(*load.horizontal_force_n) > 10.0
     elements = plantar_elements(coarse_template)
     # The retry ladder, cheaply: a first attempt cut off by a 1 s time limit must fail, be
     # recorded with ccx's kill reason, and hand over to the next rung (here the nominal
@@ -187,8 +206,10 @@ def test_mid_stance_frame_balances_force_and_loads_heel_and_forefoot(ccx_install
     assert result.ok and result.fallback == "nominal", result.attempts
     assert [a["fallback"] for a in result.attempts] == ["probe", "nominal"]
     assert not result.attempts[0]["ok"] and "time limit" in result.attempts[0]["message"]
-    # Force balance: ccx's contact total against the applied vertical GRF, within 2 %.
+    # Force balance: ccx's contact total against the applied vertical GRF, within 2 %, and the
+    # frictional shear against the AP/ML GRF within 2 % of the resultant.
     assert result.force_balance_error < 0.02
+    assert result.shear_error_n < 0.02 * np.linalg.norm(loading.grf_n[t])
     assert np.isfinite(result.pressure_mpa).all() and (result.pressure_mpa >= 0).all()
     peaks = region_peaks_kpa(elements, result.pressure_mpa)
     assert set(peaks) == set(PLANTAR_REGIONS)
@@ -239,7 +260,7 @@ def test_stance_assembles_metrics_and_flags_fallbacks(coarse_template, monkeypat
         ok, fallback = frame != 3, {2: "softer_contact", 3: None}.get(frame, "nominal")
         if not ok:
             pressure = np.zeros_like(pressure)
-        force = np.array([0.0, 0.0, load.vertical_force_n if ok else 0.0])
+        force = np.array([*load.horizontal_force_n, load.vertical_force_n]) if ok else np.zeros(3)
         attempts = [{"fallback": "nominal", "ok": ok, "message": "fake"}]
         return fe_stance.FrameResult(frame, load, ok, fallback, attempts, pressure, force, area,
                                      float(pressure @ elements.area_mm2), 0.0)
@@ -256,6 +277,17 @@ def test_stance_assembles_metrics_and_flags_fallbacks(coarse_template, monkeypat
     assert doc["force_balance"]["within_tolerance"] is False
     errors = doc["force_balance"]["relative_error"]
     assert errors[1] == pytest.approx(0.0, abs=1e-9) and errors[3] == pytest.approx(1.0)
+    # The AP/ML GRF is handed to each frame (shear=True, the default) and tabled next to CF.
+    assert result.frames[1].load.horizontal_force_n == (loading.grf_n[1, 0], loading.grf_n[1, 1])
+    assert result.frames[1].shear_error_n == pytest.approx(0.0, abs=1e-9)
+    assert np.isnan(result.frames[3].shear_error_n)
+    rows = fe_stance.frame_table(result)
+    assert all(len(row) == len(fe_stance.FRAME_COLUMNS) for row in rows)
+    row = dict(zip(fe_stance.FRAME_COLUMNS, rows[1]))
+    assert row["contact_force_x_n"] == row["grf_x_n"] == round(loading.grf_n[1, 0], 3)
+    held = fe_stance.simulate_fe_stance(coarse_template, loading, tmp_path, frames=[1], shear=False)
+    assert held.frames[0].load.horizontal_force_n == (0.0, 0.0)
+    assert any("not imposed" in w for w in held.warnings)
 
 
 @pytest.mark.slow
