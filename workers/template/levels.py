@@ -9,13 +9,14 @@ edge lengths below, tuned on the real skin and 26 bones (gmsh 4.15, one thread, 
 =========  ========  =======  =================  ==========================  ============
 level      tets      nodes    min dihedral (p1)  radius ratio min / p5 / p50  mesh / total
 =========  ========  =======  =================  ==========================  ============
-coarse     ~22,400   ~4,500   2.1° (18.9°)       0.05 / 0.43 / 0.71          74 s / 88 s
-default    ~69,800   ~14,500  4.0° (20.5°)       0.05 / 0.48 / 0.74          21 s / 35 s
+coarse     ~22,100   ~4,400   0.3° (17.0°)       0.004 / 0.42 / 0.71         56 s / 68 s
+default    ~68,400   ~14,300  1.1° (20.4°)       0.020 / 0.49 / 0.74         21 s / 32 s
 fine       ~183,200  ~37,300  8.8° (21.8°)       0.07 / 0.51 / 0.75          33 s / 50 s
 =========  ========  =======  =================  ==========================  ============
 
-(Measured 14 Dec 2026, fine before the volume-fidelity refinement; the counts move by a few per
-cent when the bone or skin shapes change.)
+(coarse and default measured 15 Dec 2026 with the reshaped tarsus, whose wedge edges brought the
+smallest angles down from 2.1° / 4.0°; fine 14 Dec 2026, before the volume-fidelity refinement
+and the reshape. The counts move by a few per cent when the bone or skin shapes change.)
 ``coarse`` misses the issue's 10k: each of the ~35 joint gaps (1.8 mm, ``bone_layout``) needs
 its own layer of tetrahedra, and sizes above ~10 mm make re-meshed facing surfaces cross (gmsh
 "segment and facet intersect"), so ~17k is the floor with 26 separate bones; on top, the bones
