@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import os
 import resource
-import shutil
 import sys
 import time
 
@@ -37,13 +36,6 @@ FRICTION = 0.6
 SLIDE_MM = 6.0
 #: Abaqus/CalculiX C3D4 faces S1..S4 (local nodes), from the element library.
 _TET_FACES = {1: (0, 1, 2), 2: (0, 3, 1), 3: (1, 3, 2), 4: (2, 3, 0)}
-
-
-@pytest.fixture(scope="module")
-def ccx_installed():
-    if shutil.which("ccx") is None:
-        pytest.fail("CalculiX 'ccx' is not installed: `make test` installs calculix-ccx "
-                    "(Makefile APT_PACKAGES)")
 
 
 def _block():

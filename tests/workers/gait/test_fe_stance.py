@@ -10,7 +10,6 @@ model: ~40 s of ccx on one core, so it is marked slow (it still runs in CI).
 from __future__ import annotations
 
 import re
-import shutil
 
 import numpy as np
 import pytest
@@ -30,11 +29,6 @@ from workers.gait.stance_mesh import posed_nodes, stance_mesh
 
 BODY_MASS_KG = 69.7  # seed 000 volunteer
 
-
-@pytest.fixture(scope="module")
-def ccx_installed():
-    if shutil.which("ccx") is None:
-        pytest.fail("CalculiX 'ccx' is not installed: `make test` installs calculix-ccx")
 
 
 @pytest.fixture(scope="module")
