@@ -34,6 +34,9 @@ def add_arguments(sub) -> None:
                      help="fe: soft-tissue tetrahedra, linear (default) or quadratic (C3D10: less "
                           "volumetric locking near incompressibility, several times slower; "
                           "docs/fe_model.md)")
+    sub.add_argument("--fe-max-height-mm", type=float, default=None, metavar="MM",
+                     help="fe: soft tissue only up to MM above the sole, the rest rigid with the bones "
+                          "(40: ~3 min on coarse, peaks within ~10 %% but the midfoot; default: whole model)")
     sub.add_argument("--fe-no-shear", action="store_true",
                      help="fe: hold the plate horizontally instead of force-driving it to the AP/ML GRF")
     sub.add_argument("--fe-scale-to-contact-force", action="store_true",
@@ -50,6 +53,8 @@ def run_fe(args: argparse.Namespace) -> tuple[dict, list[str]]:
 
     if args.fe_frames < 3:
         raise CommandError("--fe-frames must be at least 3")
+    if args.fe_max_height_mm is not None and not args.fe_max_height_mm > 0:
+        raise CommandError("--fe-max-height-mm must be positive (leave it out for the whole model)")
     start = time.perf_counter()
     model = load_model(args, default_level=FE_DEFAULT_LEVEL)
     loading = build_loading(args, n_frames=args.fe_frames)
@@ -58,7 +63,8 @@ def run_fe(args: argparse.Namespace) -> tuple[dict, list[str]]:
                                 element=args.fe_element,
                                 timeout_s=args.fe_timeout_s, threads=args.fe_threads,
                                 scale_to_contact_force=args.fe_scale_to_contact_force,
-                                parallel_frames=args.fe_parallel, shear=not args.fe_no_shear)
+                                parallel_frames=args.fe_parallel, shear=not args.fe_no_shear,
+                                max_height_mm=args.fe_max_height_mm)
     files = write_gait_outputs(result.metrics, result.elements, out)
     files.append(write_csv(out / "results" / "fe_frames.csv", FRAME_COLUMNS, frame_table(result)))
     loaded = [r for r in result.frames if r.load.vertical_force_n > 1.0]
@@ -75,7 +81,8 @@ def run_fe(args: argparse.Namespace) -> tuple[dict, list[str]]:
                 "frames_with_fallback": {str(r.frame): r.fallback for r in result.frames
                                          if r.ok and r.fallback not in (None, "nominal")},
                 "force_balance_max_error_per_frame": max(errors) if errors else None,
-                "shear_imposed": not args.fe_no_shear,
+                "shear_imposed": not args.fe_no_shear, "max_height_mm": args.fe_max_height_mm,
+                "soft_tets": result.mesh.n_tets,
                 "shear_max_error_n": max(shear_errors) if shear_errors else None,
                 "ccx_seconds": round(sum(r.seconds for r in result.frames), 2),
                 "wall_seconds": time.perf_counter() - start, "out": str(out),

@@ -74,6 +74,14 @@ def test_fe_stance_command_prints_the_contract_and_flags_failed_frames(tmp_path,
     assert document["shear_max_error_n"] == pytest.approx(max(
         np.hypot(float(r["grf_x_n"]), float(r["grf_y_n"])) for r in rows if r["status"] == "ok"), abs=0.01)
     assert any("frame 2" in w and "failed" in w for w in document["warnings"])
+    assert document["max_height_mm"] is None and document["soft_tets"] > 10_000  # the whole coarse model
+    # The sub-model option: fewer soft tetrahedra; a non-positive height is refused by name.
+    assert main(["simulate", "--solver", "fe", "--fe-frames", "5", "--fe-max-height-mm", "40", "--out",
+                 str(tmp_path / "sub"), "--json"]) == 0
+    sub = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert sub["max_height_mm"] == 40.0 and sub["soft_tets"] < 0.75 * document["soft_tets"]
+    assert main(["simulate", "--solver", "fe", "--fe-max-height-mm", "0", "--out", str(tmp_path / "bad")]) == 2
+    assert "--fe-max-height-mm must be positive" in capsys.readouterr().err
 
 
 def test_report_flag_writes_html_pdf_and_figures(tmp_path, capsys, cached_template_settings, coarse_template):

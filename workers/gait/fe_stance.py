@@ -179,6 +179,17 @@ three studies) and MTH4–5 (Bryant); the forefoot peaks come from the heel-rise
 rung changed (frame 7 ``nominal`` → ``toes_flat``), so they say more about those frames'
 fragility than about the shear.
 
+**The 40 mm sub-model** (``max_height_mm=40``, ``--fe-max-height-mm 40``: the soft tissue more
+than 40 mm above the sole joins the rigid bones; 6,893 of the 10,325 soft tetrahedra written)
+runs the same 10-frame stance in **174 s** (the whole model 301 s) with the same 7 of 8 frames
+(frame 6 nominal instead of ``deeper_touch``). Per frame, its regional peaks are within 3 % of the
+whole model's at foot flat and heel rise except the midfoot (−16 to −20 % in frames 1–3) and the
+heel (−8 to +7 %); over the stance: first toe 375 / 379, toes 2–5 638 / 638, MTH1 553 / 553,
+MTH2–3 1,119 / 1,119, MTH4–5 428 / 425, midfoot 153 / 192, heel 455 / 446 kPa. The bones are
+one rigid body, so the tissue above them carries nothing; what the cut changes is the arch's
+and the heel's sides. CI runs it (``tests/workers/gait/test_fe_stance_run.py``, 7 frames,
+~100 s); the command keeps the whole model by default.
+
 Why Σ p·A ≠ CF, looked at once more (frame 2, reshaped tarsus): integrating the penalty law
 p = K·g exactly over each slave triangle, with g from the frd's DISP and the plate's top, gives
 0.73–1.23× CF_z over the foot-flat frames (1.00 at frame 2 only by cancellation) and 3× at heel
