@@ -34,6 +34,10 @@ class FeGaitOptions(BaseModel):
                                     "locking near incompressibility, several times slower)")
     scale_to_contact_force: bool = Field(
         default=False, description="Scale each frame's pressures so that Σp·A equals ccx's contact force")
+    max_height_mm: float | None = Field(
+        default=None, gt=0.0, le=300.0,
+        description="Soft tissue only up to this height above the sole, the rest rigid with the bones "
+                    "(40: about half the time on coarse; None: the whole model)")
     shear: bool = Field(default=True, description="Force-drive the plate horizontally to the AP/ML GRF "
                                                   "(false: held; the shear is then frictional only)")
     parallel_frames: int = Field(default=1, ge=1, le=8, description="ccx jobs the worker runs at once")

@@ -68,7 +68,8 @@ def fe_gait_runner(context: StageContext) -> list[ArtifactOut]:
                                     scale_to_contact_force=bool(options.get("scale_to_contact_force", False)),
                                     parallel_frames=int(options.get("parallel_frames", 1)),
                                     element=str(options.get("element", "C3D4")),
-                                    shear=bool(options.get("shear", True)))
+                                    shear=bool(options.get("shear", True)),
+                                    max_height_mm=options.get("max_height_mm"))
         target = plantar_elements(model)
         pressure = map_to_elements(result.elements, target, result.metrics.pressure_mpa)
         # Regional deep-tissue strains per phase do not depend on the surface they are shown on.

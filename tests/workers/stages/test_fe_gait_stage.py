@@ -9,6 +9,7 @@ import csv
 import numpy as np
 import pytest
 
+from schemas.simulations import FeGaitOptions
 from tests.workers.stages.recorder import Recorder
 from workers.gait import fe_stance
 from workers.gait.metrics import plantar_elements
@@ -18,10 +19,11 @@ from workers.stages.fe_gait_stage import fe_gait_runner, map_to_elements, simula
 SHIFT = np.array([3.0, -2.0, 0.0])
 
 
-def _context(tmp_path, template_cache_dir, coarse_template, frames=5):
+def _context(tmp_path, template_cache_dir, coarse_template, frames=5, **fe_options):
     shifted = lambda xyz: np.asarray(xyz, dtype=float) + SHIFT  # noqa: E731  (a known "morph")
     spec = {"pipeline": "personalise",
-            "options": {"simulations": ["fe_gait"], "simulation_options": {"fe_gait": {"frames": frames}}}}
+            "options": {"simulations": ["fe_gait"],
+                        "simulation_options": {"fe_gait": {"frames": frames, **fe_options}}}}
     context = StageContext(spec=spec, subject={"mass_kg": 69.7, "side": "right"}, inputs=[], workdir=tmp_path,
                            report=Recorder(), resources=Resources(cache_dir=template_cache_dir, template_level="coarse"),
                            stage_name="gait")
@@ -76,3 +78,25 @@ def test_fe_gait_runner_writes_metrics_on_the_personalised_surface(tmp_path, tem
         rows = list(csv.DictReader(handle))
     assert [r["status"] for r in rows] == ["ok", "ok", "ok", "failed", "ok"]
     assert any("frame 3" in text and "failed" in text for level, text in context.report.messages if level == "warning")
+
+
+def test_fe_gait_options_reach_the_stance(tmp_path, template_cache_dir, coarse_template, monkeypatch):
+    """``max_height_mm`` cuts the simulation mesh, ``shear: false`` holds the plate (no AP/ML)."""
+    seen = []
+
+    def fake_frame(mesh, load, workdir, *, frame=0, elements=None, **kwargs):
+        seen.append((mesh.n_tets, load.horizontal_force_n))
+        pressure = np.where(elements.region == "heel", 0.1, 0.0)
+        return fe_stance.FrameResult(frame, load, True, "nominal", [], pressure,
+                                     np.array([0.0, 0.0, load.vertical_force_n]), 1000.0,
+                                     float(pressure @ elements.area_mm2), 0.1)
+
+    monkeypatch.setattr(fe_stance, "run_frame", fake_frame)
+    fe_gait_runner(_context(tmp_path / "whole", template_cache_dir, coarse_template))
+    whole = seen[:]
+    seen.clear()
+    fe_gait_runner(_context(tmp_path / "cut", template_cache_dir, coarse_template, max_height_mm=40.0, shear=False))
+    assert all(tets < 0.75 * whole[0][0] for tets, _ in seen)
+    assert all(h == (0.0, 0.0) for _, h in seen) and any(h != (0.0, 0.0) for _, h in whole)
+    with pytest.raises(ValueError, match="max_height_mm"):
+        FeGaitOptions(max_height_mm=0.0)
