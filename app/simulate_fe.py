@@ -6,7 +6,7 @@ plots as the fast solver plus a per-frame table (``results/fe_frames.csv``: angl
 fallback that converged, ccx's contact force, the force-balance error, wall time) and prints the
 DESIGN.md JSON line. Frames that failed every fallback are listed and counted, never hidden; the
 toes are on the MTP hinge by default; how many of the 8 loaded frames of a 10-frame stance
-converge on coarse is measured in ``workers.gait.fe_stance``'s docstring (pre-swing is the
+converge on coarse is measured in ``docs/fe_model.md``, *Stance runs* (pre-swing is the
 fragile one, issue 6), so ``frames_converged`` tells how much of the stance is real.
 """
 

@@ -124,7 +124,7 @@ class Controls:
         there through the load step; the toes' share of the load is then a contact result, the
         hinge moment is printed. Without it the plate itself must turn the toes up against the
         spring through contact at their tips, which crushed the toe-tip pulp (J < 0.2, one
-        tetrahedron inverted) and diverged at −16° (``fe_stance`` module docstring). No effect
+        tetrahedron inverted) and diverged at −16° (``docs/fe_model.md``, *Stance runs*). No effect
         without the hinge or for ψ ≥ 0.
     touch_average_force_n : float or None
         ccx's user-defined average force q̃_u (``*CONTROLS, PARAMETERS=FIELD``, 4th value) in

@@ -289,7 +289,7 @@ def test_heel_rise_frame_converges_on_the_mtp_hinge(ccx_installed, coarse_templa
     """Heel rise (−5.9°, 645 N, frame 6 of 10): all on the forefoot, toes free on the hinge.
 
     With one rigid body, or with the MTP cartilage kept (it locked the hinge), this frame failed
-    every rung (``fe_stance`` module docstring). The 40 mm sub-model keeps the test short; the
+    every rung (``docs/fe_model.md``, *Stance runs*). The 40 mm sub-model keeps the test short; the
     rung is ``deeper_touch`` (the nominal 0.3 mm touch leaves one contact face at heel rise).
     """
     loading = normative_loading(BODY_MASS_KG, n_frames=10)
