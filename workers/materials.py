@@ -321,14 +321,19 @@ def _row(tissue_set: str, template: Material, material: Material, option: tuple[
         poisson=material.poisson, model=material.model, material_name=material.name, note=note)
 
 
+def _is_cohort_pad(tissue_set: str, template: Material) -> bool:
+    """The set keeps the template's Table A1 cohort-mean pad (not a Table 1 material)."""
+    return template.name == COHORT_PAD_MATERIAL and tissue_set in COHORT_PAD_SITES
+
+
 def _default_row(tissue_set: str, template: Material, note: str) -> MaterialMappingRow:
     ogden = template.model == "ogden"
     mu = _template_mu(template)
-    cohort = template.name == COHORT_PAD_MATERIAL and tissue_set in COHORT_PAD_SITES
+    source = (dict(how=COHORT_DEFAULT, swe_region="+".join(COHORT_PAD_SITES[tissue_set]),
+                   mean_kpa=cohort_pad_shear_kpa(tissue_set))
+              if _is_cohort_pad(tissue_set, template) else dict(how=TABLE_1_DEFAULT))
     return MaterialMappingRow(
-        tissue_set=tissue_set, how=COHORT_DEFAULT if cohort else TABLE_1_DEFAULT,
-        swe_region="+".join(COHORT_PAD_SITES[tissue_set]) if cohort else None,
-        mean_kpa=cohort_pad_shear_kpa(tissue_set) if cohort else None, mu_mpa=mu,
+        tissue_set=tissue_set, **source, mu_mpa=mu,
         alpha=template.ogden_alpha if ogden else None, d1_per_mpa=template.ogden_d1_per_mpa if ogden else None,
         template_mu_mpa=mu, ratio_to_template=1.0, poisson=template.poisson, model=template.model,
         material_name=template.name, note=note)
@@ -337,7 +342,7 @@ def _default_row(tissue_set: str, template: Material, note: str) -> MaterialMapp
 def _default_note(tissue_set: str, no_swe: bool, template: Material) -> str:
     if tissue_set in _NOT_SWE_SITES:
         return _NOT_SWE_SITES[tissue_set]
-    kept = ("template material (seed 000 Table A1 cohort mean)" if template.name == COHORT_PAD_MATERIAL
+    kept = ("template material (seed 000 Table A1 cohort mean)" if _is_cohort_pad(tissue_set, template)
             else "template material (seed 000 Table 1)")
     if no_swe:
         return f"no SWE uploaded; {kept}"

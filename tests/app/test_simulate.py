@@ -51,7 +51,8 @@ def test_fe_stance_command_prints_the_contract_and_flags_failed_frames(tmp_path,
         force = np.array([0.0, 0.0, load.vertical_force_n * 1.01 if ok else 0.0])
         return fe_stance.FrameResult(frame, load, ok, "nominal" if ok else None,
                                      [{"fallback": "nominal", "ok": ok, "message": "fake"}], pressure, force,
-                                     1000.0, float(pressure @ elements.area_mm2), 0.5)
+                                     1000.0, float(pressure @ elements.area_mm2), 0.5,
+                                     shear_imposed=any(load.horizontal_force_n))
 
     monkeypatch.setattr(fe_stance, "run_frame", fake_frame)
     # Two frames at once: the results still come back in frame order.

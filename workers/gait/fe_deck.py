@@ -157,6 +157,8 @@ class StanceDeck:
     plate_node_ids: np.ndarray
     plate_z_mm: float
     n_steps: int
+    sheared: bool = False
+    """Whether the load step force-drives the plate to the AP/ML GRF (``FrameLoad.sheared``)."""
     info: dict = field(default_factory=dict)
 
 
@@ -289,7 +291,7 @@ def write_stance_deck(mesh: StanceMesh, load: FrameLoad, path: Path,
     path.write_text("\n".join(line for line in out if line != "") + "\n")
     return StanceDeck(path=path, bones_ref=bones_ref, bones_rot=bones_rot, plate_ref=plate_ref,
                       plate_rot=plate_rot, plate_node_ids=plate_ids, plate_z_mm=float(top[2]),
-                      n_steps=n_steps,
+                      n_steps=n_steps, sheared=not dry_run and load.sheared(controls),
                       info={"soft_tets": mesh.n_tets, "element": mesh.element,
                             "midside_nodes": int(len(mesh.edges)),
                             "rigid_nodes": int(len(mesh.rigid_ids(1))),

@@ -141,6 +141,9 @@ class FrameResult:
     deep_strain : (E,) float array or None
         Deep soft-tissue von Mises strain per plantar element (``workers.gait.fe_strain``);
         None when the frame failed, was unloaded, or no sample nodes were given.
+    shear_imposed : bool
+        The converged deck force-drove the plate to the AP/ML GRF (``StanceDeck.sheared``; a
+        frictionless rung cannot).
     """
 
     frame: int
@@ -154,6 +157,7 @@ class FrameResult:
     pressure_force_n: float
     seconds: float
     deep_strain: np.ndarray | None = None
+    shear_imposed: bool = False
 
     @property
     def pressure_scale(self) -> float:
@@ -165,8 +169,7 @@ class FrameResult:
     @property
     def shear_error_n(self) -> float:
         """|CF_xy − GRF_xy| (N) when the AP/ML GRF was imposed, else NaN."""
-        imposed = self.fallback != "frictionless" and any(self.load.horizontal_force_n)
-        if not self.ok or not imposed or self.load.vertical_force_n <= UNLOADED_N:
+        if not self.ok or not self.shear_imposed or self.load.vertical_force_n <= UNLOADED_N:
             return float("nan")
         return float(np.hypot(*(self.contact_force_n[:2] - np.asarray(self.load.horizontal_force_n))))
 
@@ -291,7 +294,8 @@ def run_frame(mesh: StanceMesh, load: FrameLoad, workdir: Path, *, frame: int = 
             record.update(ok=False, message=f"results unreadable: {exc}")
             continue
         return FrameResult(frame, load, True, name, attempts, pressure, force, area,
-                           float(pressure @ elements.area_mm2), time.perf_counter() - start, strain)
+                           float(pressure @ elements.area_mm2), time.perf_counter() - start, strain,
+                           shear_imposed=deck.sheared)
     return FrameResult(frame, load, False, None, attempts, empty, np.zeros(3), 0.0, 0.0,
                        time.perf_counter() - start)
 
@@ -369,7 +373,7 @@ def simulate_fe_stance(model, loading, workdir: Path, *, frames=None,
                             + (" (MTP dorsiflexion imposed: toes laid flat on the plate, not "
                                "free on the windlass spring)" if r.fallback == "toes_flat" else "")
                             + (" (no AP/ML GRF: a frictionless contact carries no shear)"
-                               if shear and r.fallback == "frictionless" else ""))
+                               if any(r.load.horizontal_force_n) and not r.shear_imposed else ""))
     out = FeStanceResult(frames=results, elements=elements, mesh=mesh, warnings=warnings)
     scales = [r.pressure_scale for r in results if r.ok and r.pressure_force_n > 0]
     if scales:

@@ -125,8 +125,8 @@ def test_ap_ml_grf_force_drives_the_plate_only_with_friction(coarse_template, me
         return deck.path.read_text().split("** ---- step 2")[1]
 
     sheared = FrameLoad(0.0, 533.0, (41.5, -12.25))
-    step = load_step(write_stance_deck(mesh, sheared, tmp_path / "shear.inp"))
-    plate = write_stance_deck(mesh, sheared, tmp_path / "shear.inp").plate_ref
+    deck = write_stance_deck(mesh, sheared, tmp_path / "shear.inp")
+    step, plate = load_step(deck), deck.plate_ref
     assert f"*CLOAD, OP=NEW\n{plate}, 1, 41.5\n{plate}, 2, -12.25\n{plate}, 3, 533." in step
     assert f"{plate}, 1, 1, 0." not in step and f"{plate}, 2, 2, 0." not in step
     for load, controls in ((FrameLoad(0.0, 533.0), Controls()), (sheared, Controls(friction=None))):
@@ -257,7 +257,8 @@ def test_stance_assembles_metrics_and_flags_fallbacks(coarse_template, monkeypat
         force = np.array([*load.horizontal_force_n, load.vertical_force_n]) if ok else np.zeros(3)
         attempts = [{"fallback": "nominal", "ok": ok, "message": "fake"}]
         return fe_stance.FrameResult(frame, load, ok, fallback, attempts, pressure, force, area,
-                                     float(pressure @ elements.area_mm2), 0.0)
+                                     float(pressure @ elements.area_mm2), 0.0,
+                                     shear_imposed=any(load.horizontal_force_n))
 
     monkeypatch.setattr(fe_stance, "run_frame", fake_frame)
     result = fe_stance.simulate_fe_stance(coarse_template, loading, tmp_path)
